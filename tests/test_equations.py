@@ -766,3 +766,16 @@ def test_impact_cof_rise_hand_values():
     assert impact_cof_rise(1500.0, 0.1, 1000.0, 500.0) == pytest.approx(0.0632121, rel=1e-6)
     # switched off
     assert impact_cof_rise(5000.0, 0.0, 1000.0, 500.0) == 0.0
+
+
+def test_contact_onset_damping_force_eq_3_5_hunt_crossley_onset():
+    # B = 500 N s/m, onset w = 1 mm, compression rate 0.8 m/s
+    # u = 0.25 mm: B (u / w) u-dot = 500 * 0.25 * 0.8 = 100 N (a quarter of the full damping)
+    assert walls.contact_onset_damping_force(500.0, 0.00025, 0.8, 0.001) == pytest.approx(100.0, rel=1e-12)
+    # u = 2 mm >= w: the full eq. 3.5 damping B u-dot = 500 * 0.8 = 400 N
+    assert walls.contact_onset_damping_force(500.0, 0.002, 0.8, 0.001) == pytest.approx(400.0, rel=1e-12)
+    # rebounding (u-dot = -0.4 m/s) at u = 0.5 mm: 500 * 0.5 * -0.4 = -100 N
+    assert walls.contact_onset_damping_force(500.0, 0.0005, -0.4, 0.001) == pytest.approx(-100.0, rel=1e-12)
+    # no compression: no force; w = 0: the step of eq. 3.5 at any compression
+    assert walls.contact_onset_damping_force(500.0, 0.0, 0.8, 0.001) == 0.0
+    assert walls.contact_onset_damping_force(500.0, 1e-6, 0.8, 0.0) == pytest.approx(400.0, rel=1e-12)

@@ -28,6 +28,7 @@
         damping_ratio: 0.9
         linear_stiffness: 2000.0
         attached: true
+        damping_onset: 0.001
       air:
         enabled: true
         temperature: 293.15

@@ -26,7 +26,8 @@ from .physics.effects import (air_film_rate, initial_buckling_force, outer_wall_
                               rubber_shear_coefficient, rubber_shear_rate)
 from .physics.friction import (COULOMB, FRICTION_LAWS, LUGRE, NAIVE, STRIBECK,
                                impact_cof_rise, kinetic_coefficient, lugre_bristle_rate, lugre_friction_force, sgn)
-from .physics.walls import (post_buckled_axial_stiffness, post_buckled_wall_force,
+from .physics.walls import (contact_onset_damping_force, post_buckled_axial_stiffness,
+                            post_buckled_wall_force,
                             second_moment_of_area, solid_spring_stiffness,
                             transverse_beam_stiffness, wall_damping_coefficient)
 
@@ -51,6 +52,7 @@ PARAM_NAMES = [
     # named model extensions (physics/effects.py), all off by default
     "ow_on", "ow_k", "ib_on", "ib_f", "ib_u", "rs_on", "rs_mu", "rs_tau",
     "af_on", "af_k", "af_tau", "rc_on", "rc_m", "rc_k", "rc_c",
+    "w_donset",
 ]
 PI = {n: i for i, n in enumerate(PARAM_NAMES)}
 N_PARAMS = len(PARAM_NAMES)
@@ -78,7 +80,8 @@ DPREV_X1, DPREV_X2 = 22, 23
 DEV_IDX = 24
 DSTEP = 25
 DFCOEF0 = 26  # Haaland friction factor per bladder, carried between calls (26..29)
-N_DISC = 30
+DPREV_V2 = 30  # |vx2| at the previous step start (locates the trigger's crossing)
+N_DISC = 31
 
 # recorded columns
 OUT_NAMES = [
@@ -131,6 +134,7 @@ def pack_params(p, drive_x=False, drive_y=False, trigger=None):
     P[P_B_AX] = wall_damping_coefficient(w.damping_ratio, k_pb, m_damp)
     P[P_B_TR] = wall_damping_coefficient(w.damping_ratio, k_tr, m_damp)
     P[P_WALLS_ATTACHED] = 1.0 if w.attached else 0.0
+    P[P_W_DONSET] = w.damping_onset
     P[P_K_LIN] = w.linear_stiffness
     P[P_B_LIN] = wall_damping_coefficient(w.damping_ratio, w.linear_stiffness, m_damp)
     P[P_AIR_ON] = 1.0 if a.enabled else 0.0
@@ -431,9 +435,13 @@ def evaluate(P, S, D, t, ftab, dtab, fcoef, mode, aux):
                     fxw = 0.0
         elif wm < 1.5:
             u_ax = gap - H
-            if attached or gap < H:
+            if attached:
                 fyw = -P[P_K_LIN] * u_ax - P[P_B_LIN] * (vy1 - vy2)
-                if not attached and fyw < 0.0:
+            elif gap < H:
+                # resting walls: the damping grows with the compression as the load lands
+                fyw = -P[P_K_LIN] * u_ax + contact_onset_damping_force(
+                    P[P_B_LIN], -u_ax, -(vy1 - vy2), P[P_W_DONSET])
+                if fyw < 0.0:
                     fyw = 0.0
         if wm < 1.5 and (attached or gap < H):
             fyw += vertical_effect_force(P, H - gap, attached)
@@ -728,8 +736,11 @@ def _decide_modes(P, S, D, t, ftab, dtab, fcoef, mode, aux):
 def _apply_events(P, D, S, t, events):
     """Scheduled valve commands (rows: t, bladder mask, open) whose time has come."""
     k = int(D[DEV_IDX])
-    while k < events.shape[0] and events[k, 0] <= t + 1e-12:
-        _command(P, D, int(events[k, 1]), events[k, 2] > 0.5, t)
+    dt = P[P_DT]
+    # a command due within the coming step starts at its own time, not at a step boundary
+    # (the valve's open fraction is a function of the time since the command)
+    while k < events.shape[0] and events[k, 0] < t + dt - 1e-12:
+        _command(P, D, int(events[k, 1]), events[k, 2] > 0.5, max(events[k, 0], t))
         k += 1
     D[DEV_IDX] = k
 
@@ -823,7 +834,11 @@ def _substeps(P, S, D, dt):
         m = P[P_M1]
     k = 0.0
     b = 0.0
-    dB = P[P_BASE_Y] + (S[SYB] if P[P_RC_ON] > 0.5 else 0.0) - S[SY2]
+    rig = P[P_RC_ON] > 0.5
+    # look ahead: the penetration a contact reaches by the end of the step at its current
+    # approach speed, so a contact that starts within the step is resolved from its onset
+    dB = P[P_BASE_Y] + (S[SYB] if rig else 0.0) - S[SY2]
+    dB += max((S[SVYB] if rig else 0.0) - S[SVY2], 0.0) * dt
     if P[P_AF_ON] > 0.5:
         k += P[P_AF_K]
     if dB > 0.0:
@@ -834,7 +849,7 @@ def _substeps(P, S, D, dt):
         b += K * dB ** n * _hysteresis_factor(P[P_GC_MODEL], P[P_GC_CR]) / v0 + P[P_GC_D]
     if not single:
         gap = S[SY1] - S[SY2]
-        dA = P[P_IC_GAP] - gap
+        dA = P[P_IC_GAP] - gap + max(S[SVY2] - S[SVY1], 0.0) * dt
         if dA > 0.0:
             K = P[P_IC_K]
             n = P[P_IC_N]
@@ -883,12 +898,67 @@ def _rk4(P, S, D, t, h, ftab, dtab, fcoef, mode, k1, k2, k3, k4, S2, have_k1):
 
 
 @njit(cache=True)
-def _contact_bookkeeping(P, S, D):
-    """Approach speed delta-dot^(-) of eq. 2.4-2.5: the largest approach speed of this contact."""
+def _peak_on_interval(v0, v1, a0, a1, h, s0):
+    """Largest value on [s0, 1] of the cubic Hermite interpolant of v over a step of length h
+    (end values v0, v1, end slopes a0, a1): the running maximum of a speed between samples."""
+    # v(s) = h00 v0 + h10 h a0 + h01 v1 + h11 h a1; v'(s) = A s^2 + B s + C
+    m0 = h * a0
+    m1 = h * a1
+    A = 3.0 * (2.0 * v0 + m0 - 2.0 * v1 + m1)
+    B = 2.0 * (-3.0 * v0 - 2.0 * m0 + 3.0 * v1 - m1)
+    C = m0
+    best = v1
+    sv = 1.0 - s0
+    vs0 = v0 * (1 - 3 * s0 * s0 + 2 * s0 ** 3) + m0 * (s0 - 2 * s0 * s0 + s0 ** 3) \
+        + v1 * (3 * s0 * s0 - 2 * s0 ** 3) + m1 * (s0 ** 3 - s0 * s0)
+    if vs0 > best:
+        best = vs0
+    roots = np.empty(2)
+    nr = 0
+    if abs(A) > 1e-300:
+        disc = B * B - 4.0 * A * C
+        if disc >= 0.0:
+            q = math.sqrt(disc)
+            roots[0] = (-B - q) / (2.0 * A)
+            roots[1] = (-B + q) / (2.0 * A)
+            nr = 2
+    elif abs(B) > 1e-300:
+        roots[0] = -C / B
+        nr = 1
+    for j in range(nr):
+        r = roots[j]
+        if s0 < r < 1.0:
+            vr = v0 * (1 - 3 * r * r + 2 * r ** 3) + m0 * (r - 2 * r * r + r ** 3) \
+                + v1 * (3 * r * r - 2 * r ** 3) + m1 * (r ** 3 - r * r)
+            if vr > best:
+                best = vr
+    if sv < 0.0:
+        return v1
+    return best
+
+
+@njit(cache=True)
+def _contact_bookkeeping(P, S, D, pre, ka, kb, h):
+    """Approach speed delta-dot^(-) of eq. 2.4-2.5: the largest approach speed of this contact.
+
+    Between the samples of a (sub)step the speed is the cubic Hermite interpolant of its end
+    values and slopes (``pre``: penetration and approach speed at the start; ``ka``, ``kb``:
+    the derivatives at its start and end), so neither the speed at onset (located on the
+    step by the penetration's zero crossing) nor a peak inside the step depends on where the
+    step boundaries fall.
+    """
     rig = P[P_RC_ON] > 0.5
     dB = P[P_BASE_Y] + (S[SYB] if rig else 0.0) - S[SY2]
     if dB > 0.0:
         v = (S[SVYB] if rig else 0.0) - S[SVY2]
+        if h > 0.0:
+            a0 = (ka[SVYB] if rig else 0.0) - ka[SVY2]
+            a1 = (kb[SVYB] if rig else 0.0) - kb[SVY2]
+            d0 = pre[0]
+            s0 = 0.0
+            if D[DGC_ON] < 0.5 and d0 < 0.0:
+                s0 = -d0 / (dB - d0)  # onset inside the step
+            v = _peak_on_interval(pre[1], v, a0, a1, h, s0)
         if D[DGC_ON] < 0.5:
             D[DGC_ON] = 1.0
             D[DGC_V0] = v
@@ -900,6 +970,14 @@ def _contact_bookkeeping(P, S, D):
         dA = P[P_IC_GAP] - (S[SY1] - S[SY2])
         if dA > 0.0:
             v = -(S[SVY1] - S[SVY2])
+            if h > 0.0:
+                a0 = ka[SVY2] - ka[SVY1]
+                a1 = kb[SVY2] - kb[SVY1]
+                d0 = pre[2]
+                s0 = 0.0
+                if D[DIC_ON] < 0.5 and d0 < 0.0:
+                    s0 = -d0 / (dA - d0)
+                v = _peak_on_interval(pre[3], v, a0, a1, h, s0)
             if D[DIC_ON] < 0.5:
                 D[DIC_ON] = 1.0
                 D[DIC_V0] = v
@@ -907,6 +985,41 @@ def _contact_bookkeeping(P, S, D):
                 D[DIC_V0] = v
         else:
             D[DIC_ON] = 0.0
+
+
+@njit(cache=True)
+def _contact_pre(P, S, pre):
+    """Penetrations and approach speeds of the two contacts at the start of a (sub)step."""
+    rig = P[P_RC_ON] > 0.5
+    pre[0] = P[P_BASE_Y] + (S[SYB] if rig else 0.0) - S[SY2]
+    pre[1] = (S[SVYB] if rig else 0.0) - S[SVY2]
+    pre[2] = P[P_IC_GAP] - (S[SY1] - S[SY2])
+    pre[3] = -(S[SVY1] - S[SVY2])
+
+
+@njit(cache=True)
+def _next_breakpoint(ftab, dtab, t0, t1):
+    """The first breakpoint of the force or drive table strictly inside (t0, t1), else t1."""
+    tb = t1
+    for tab in (ftab, dtab):
+        n = tab.shape[0]
+        if n == 0 or tab[n - 1, 0] <= t0 or tab[0, 0] >= tb:
+            continue
+        lo = 0
+        hi = n - 1
+        while hi - lo > 1:  # last row with time <= t0
+            mid = (lo + hi) // 2
+            if tab[mid, 0] <= t0:
+                lo = mid
+            else:
+                hi = mid
+        for j in range(lo, n):
+            tj = tab[j, 0]
+            if tj > t0 + 1e-13:
+                if tj < tb - 1e-13:
+                    tb = tj
+                break
+    return tb
 
 
 @njit(cache=True)
@@ -937,6 +1050,7 @@ def run(P, S, D, t, t_end, ftab, dtab, events, rec_every, out, row0):
     k3 = np.zeros(N_AUX)
     k4 = np.zeros(N_AUX)
     S2 = np.empty(N_STATE)
+    pre = np.zeros(4)
     row = row0
     max_rows = out.shape[0]
     for step in range(n_steps):
@@ -946,9 +1060,15 @@ def run(P, S, D, t, t_end, ftab, dtab, events, rec_every, out, row0):
         # trigger: fire when the sole has slowed to the chosen slip speed (scenario-level)
         if P[P_TRIG_ON] > 0.5 and D[DFIRED] < 0.5 and t >= P[P_TRIG_AFTER]:
             if abs(S[SVX2]) <= P[P_TRIG_V]:
-                _command(P, D, int(P[P_TRIG_MASK]), True, t)
+                # the crossing of the slip speed, located on the last step (linear in |v|)
+                tf = t
+                vp = D[DPREV_V2]
+                if D[DSTEP] > 0 and vp > P[P_TRIG_V] and t - dt >= P[P_TRIG_AFTER]:
+                    tf = t - dt * (P[P_TRIG_V] - abs(S[SVX2])) / (vp - abs(S[SVX2]))
+                _command(P, D, int(P[P_TRIG_MASK]), True, tf)
                 D[DFIRED] = 1.0
-                D[DFIRE_T] = t
+                D[DFIRE_T] = tf
+        D[DPREV_V2] = abs(S[SVX2])
         _update_friction_factors(P, S, D, t, fcoef)
         valid = _decide_modes(P, S, D, t, ftab, dtab, fcoef, mode, k1)
         D[DPREV_X1] = S[SX1]
@@ -960,10 +1080,24 @@ def run(P, S, D, t, t_end, ftab, dtab, events, rec_every, out, row0):
             row += 1
         n_sub = _substeps(P, S, D, dt)
         h = dt / n_sub
-        for sub in range(n_sub):
-            _rk4(P, S, D, t + sub * h, h, ftab, dtab, fcoef, mode, k1, k2, k3, k4, S2, sub == 0)
-            if n_sub > 1:
-                _contact_bookkeeping(P, S, D)
+        # substeps end on the input tables' breakpoints inside the step: RK4 needs smooth
+        # inputs within a substep (a released load, a drive's turning point)
+        t_seg = t
+        t_stop = t + dt
+        first = True
+        while t_seg < t_stop - 1e-13:
+            tb = _next_breakpoint(ftab, dtab, t_seg, t_stop)
+            n = int(math.ceil((tb - t_seg) / h - 1e-9))
+            if n < 1:
+                n = 1
+            hh = (tb - t_seg) / n
+            for sub in range(n):
+                _contact_pre(P, S, pre)
+                _rk4(P, S, D, t_seg + sub * hh, hh, ftab, dtab, fcoef, mode, k1, k2, k3, k4,
+                     S2, first)
+                first = False
+                # k4 is the derivative at the RK4 end-point estimate S + h k3: the end slope
+                _contact_bookkeeping(P, S, D, pre, k1, k4, hh)
+            t_seg = tb
         D[DSTEP] += 1
-        _contact_bookkeeping(P, S, D)
     return D[DSTEP] * dt, row - row0

@@ -54,6 +54,10 @@ class Walls:
     damping_ratio: float = 0.9  # xi, eq. 3.6-3.7
     linear_stiffness: float = 2000.0  # N/m, model=linear: the empirical bladder (Fig. 4.4)
     attached: bool = True  # False: M1 only rests on the walls (drop test); walls never pull
+    # m, unattached walls only: the compression over which the bladder's damping (eq. 3.5)
+    # grows in proportion to compression as the load's contact spreads (Hunt-Crossley onset);
+    # 0 switches the whole damping force on at touch-down (a force jump)
+    damping_onset: float = 0.001
 
 
 @dataclass
@@ -253,6 +257,7 @@ RANGES = {
     ("walls", "solid_length_fraction"): (0.0, 1.0, False),
     ("walls", "transition_half_width"): (0.0, 0.01, True),
     ("walls", "damping_ratio"): (0.0, 10.0, True),
+    ("walls", "damping_onset"): (0.0, 0.05, True),
     ("walls", "linear_stiffness"): (0.0, 1e9, True),
     ("air", "temperature"): (0.0, 1000.0, False),
     ("air", "atmospheric_pressure"): (0.0, 1e7, False),

@@ -46,6 +46,16 @@ def wall_damping_coefficient(xi, K, M):
 
 
 @njit(cache=True)
+def contact_onset_damping_force(B, u, du, w):
+    """Eq. 3.5 damping B u-dot with a Hunt-Crossley onset (damping ~ compression, cf. eq. 2.3-2.4): B min(1, u/w) u-dot (N)."""
+    if u <= 0.0:
+        return 0.0
+    if w <= 0.0 or u >= w:
+        return B * du
+    return B * (u / w) * du
+
+
+@njit(cache=True)
 def rotation_matrix(theta):
     """Eq. 3.8: the planar rotation R(theta) taking wall-local axes to the world frame."""
     c = math.cos(theta)
