@@ -1,7 +1,8 @@
 """`make bench`: benchmarks as scripts, printed as ratios measured side by side in one run.
 
-Writes out/bench/plant.json (and, as the other issues land, graph.json, bags.json,
-calibrate.json). Timings are medians over repeats on this machine; the machine is noisy,
+Writes out/bench/plant.json, graph.json, bags.json, convergence.json (the plant's step-size
+study) and calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
+one noise level). Timings are medians over repeats on this machine; the machine is noisy,
 so every figure that matters is a ratio (simulated time over wall time) measured here.
 """
 from __future__ import annotations
@@ -160,7 +161,10 @@ def bench_bags_section(seconds: float = 60.0) -> dict:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
-    ap.add_argument("--only", choices=["plant", "graph", "bags"], default=None)
+    ap.add_argument("--only", choices=["plant", "graph", "bags", "calibrate", "convergence"],
+                    default=None)
+    ap.add_argument("--workers", type=int, default=2,
+                    help="calibration: candidate fits in parallel (2 cores)")
     ap.add_argument("--quick", action="store_true", help="small counts (a smoke run)")
     a = ap.parse_args(argv)
     out = Path(a.out)
@@ -199,6 +203,33 @@ def main(argv=None):
               f"(cores alone {b['offline_evaluation']['realtime_factor_cores_only']:.1f}x; "
               f"target >= 100x)")
         print(f"wrote {out / 'bags.json'}")
+    if a.only in (None, "convergence"):
+        from . import convergence
+        print("convergence: the benchmark rigs at dt 0.2 / 0.1 / 0.067 / 0.05 / 0.025 ms "
+              "against 6.25 us ...", flush=True)
+        c = convergence.study()
+        (out / "convergence.json").write_text(json.dumps(c, indent=2))
+        for rig, r in c.items():
+            row = r["steps"]["0.2000 ms"]["channels"]
+            worst = max(row.items(), key=lambda kv: kv[1]["rms_over_noise"])
+            print(f"  {rig}: at 0.2 ms worst {worst[0]} {worst[1]['rms']:.3g} RMS "
+                  f"({worst[1]['rms_over_noise']:.2f} of its sensor noise)")
+        print(f"wrote {out / 'convergence.json'}")
+    if a.only in (None, "calibrate"):
+        from .calibrate_bench import bench_calibrate
+        kw = dict(seeds=(0,), noise_scales=(1.0,)) if a.quick else {}
+        print("calibrate: confusion matrix (every catalogue effect, no effect, outside the "
+              f"catalogue) over seeds and noise levels, {a.workers} workers ...", flush=True)
+        c = bench_calibrate(workers=a.workers, progress=True, out=out / "calibrate.json", **kw)
+        i, f, u = c["identification"], c["false_positive"], c["outside_unexplained"]
+        pw, hw, sp = c["parameters_within_5pct"], c["holdout_within_10pct"], c["seconds_per_run"]
+        print(f"  named right {i['named_right']}/{i['runs_gap_ge_2_noise']} (gap >= 2 noise); "
+              f"false positives {f['named_something']}/{f['runs']}; outside unexplained "
+              f"{u['unexplained']}/{u['runs']}; parameters within 5 % {pw['within']}/{pw['runs']}; "
+              f"held-out within 10 % of the floor {hw['within']}/{hw['runs']}")
+        print(f"  seconds per run median {sp['median']:.1f}, worst {sp['max']:.1f} (target <= 60); "
+              f"total {c['seconds_total']:.0f} s")
+        print(f"wrote {out / 'calibrate.json'}")
     return 0
 
 

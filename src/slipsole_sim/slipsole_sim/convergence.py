@@ -3,7 +3,7 @@
 ``python -m slipsole_sim.convergence [--out out/bench/convergence.json]`` runs each rig
 scenario at dt = 0.2, 0.1, 0.05 and 0.025 ms and at the run generator's step (dt / 3), all
 recorded on a common 0.4 ms grid, and reports per channel the RMS and largest difference
-from a reference at 6.25 us, next to the sensor's datasheet noise (the calibration's floor).
+from a reference at 6.25 us, on the channels the rig records, next to the sensor's noise (the calibration's floor).
 A converged plant differs between step sizes by well below that noise.
 """
 from __future__ import annotations
@@ -26,6 +26,12 @@ CHANNELS = {"normal_ground": ("force plate / wrench force_z, N", 0.5),
             "friction_ground": ("load cell / wrench force_x, N", 0.5),
             "ay2": ("IMU vertical acceleration, m/s^2", 0.0438),
             "p0": ("bladder pressure, Pa", 61.0)}
+# the truth columns each rig's recorded sensors show (runs_generator.RIG_SENSORS)
+RIG_CHANNELS = {"drop_test": ("normal_ground",),
+                "sliding_impact": ("normal_ground", "friction_ground"),
+                "horizontal_force": ("normal_ground", "friction_ground"),
+                "combined_slip": ("normal_ground", "friction_ground", "ay2", "p0"),
+                "standing_deflation": ("normal_ground", "p0")}
 STEPS = (2e-4, 1e-4, 2e-4 / 3, 5e-5, 2.5e-5)
 REFERENCE = 6.25e-6
 GRID = 4e-4
@@ -56,7 +62,8 @@ def study(rigs=RIGS) -> dict:
         for dt in STEPS:
             r, wall = _run(rig, dur, dt, ev)
             ch = {}
-            for c, (label, noise) in CHANNELS.items():
+            for c in RIG_CHANNELS[rig]:
+                label, noise = CHANNELS[c]
                 a, b = r[c], ref[c]
                 n = min(len(a), len(b))
                 d = a[:n] - b[:n]
