@@ -24,6 +24,11 @@ Per IMU sample:
 
 The reported slip velocity is the rise (a lower bound: the speed at the running minimum is
 not observable from the IMU alone); the slip distance is its integral since onset.
+
+The per-sample step is one compiled function (``_imu_step``, ``_strain_step``; numba) that
+both the streaming API (``SlipDetector.on_imu`` / ``on_strain``, used by the node) and the
+batch path (``SlipDetector.run``, used by offline evaluation and the sweeps) call, so the
+two give bit-identical estimates.
 """
 from __future__ import annotations
 
@@ -32,12 +37,41 @@ from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 G0 = 9.80665
 
 
 class InputError(ValueError):
     """A sample the detector refuses (non-finite, out of order, wrong frame)."""
+
+
+@njit(cache=True)
+def _strain_load(c0, c1, c2, strain_axial):
+    """Normal force from the mean axial wall strain, isothermal air spring (eq. 3.11)."""
+    e = max(strain_axial, -0.95)
+    x = 1.0 / (1.0 + e) - 1.0
+    return c0 + c1 * x + c2 * x * x
+
+
+@njit(cache=True)
+def quaternion_pitch(w, x, y, z):
+    """Pitch (rotation about y, REP 103 ZYX angles) of a unit quaternion; NaN stays NaN."""
+    s = 2.0 * (w * y - z * x)
+    if s > 1.0:
+        s = 1.0
+    elif s < -1.0:
+        s = -1.0
+    return math.asin(s)
+
+
+@njit(cache=True)
+def quaternion_pitch_array(w, x, y, z):
+    """``quaternion_pitch`` of arrays of quaternion components."""
+    out = np.empty(w.shape[0])
+    for i in range(w.shape[0]):
+        out[i] = quaternion_pitch(w[i], x[i], y[i], z[i])
+    return out
 
 
 @dataclass
@@ -54,9 +88,7 @@ class StrainLoadModel:
     c2: float = 0.0
 
     def load(self, strain_axial: float) -> float:
-        e = max(strain_axial, -0.95)
-        x = 1.0 / (1.0 + e) - 1.0
-        return self.c0 + self.c1 * x + self.c2 * x * x
+        return float(_strain_load(self.c0, self.c1, self.c2, float(strain_axial)))
 
     @classmethod
     def fit(cls, strain_axial, normal_force) -> "StrainLoadModel":
@@ -111,140 +143,336 @@ class SlipEstimate:
     accel_x: float
 
 
+# --------------------------------------------------------------------- compiled step
+# State vector (float64): NaN stands for "none yet".
+_S_T, _S_PITCH, _S_LOAD, _S_TSTRAIN, _S_STANCE, _S_V, _S_VMIN, _S_TVMIN, _S_STILL, \
+    _S_SLIP, _S_ONSET, _S_DIST, _S_AXPREV, _S_ACCN, _S_ACCI = range(15)
+_S_ACC0 = 15                     # ring buffer of the last accel_window forward accelerations
+# Configuration vector (float64)
+_C_W, _C_STANCE_ON, _C_STANCE_OFF, _C_MIN_LOAD, _C_ACCEL_THR, _C_WIN, _C_RISE_THR, \
+    _C_ZUPT_A, _C_ZUPT_G, _C_ZUPT_N, _C_MAX_DT, _C_USE_ORI, _C_STRAIN_TIMEOUT, _C_C0, _C_C1, \
+    _C_C2 = range(16)
+# Output row, one per IMU sample
+OUTPUT_FIELDS = ("stamp", "slipping", "confidence", "slip_velocity", "slip_distance",
+                 "onset_stamp", "in_stance", "estimated_normal_force", "velocity", "accel_x")
+# Return codes of the step functions
+OK, IMU_NONFINITE, IMU_ORDER, STRAIN_NONFINITE, STRAIN_ORDER = 0, 1, 2, 3, 4
+REASONS = {IMU_NONFINITE: "non-finite imu sample", IMU_ORDER: "out-of-order imu stamp",
+           STRAIN_NONFINITE: "non-finite strain sample",
+           STRAIN_ORDER: "out-of-order strain stamp"}
+
+
+def _pack_config(c: DetectorConfig) -> np.ndarray:
+    lm = c.load_model
+    return np.array([c.weight, c.stance_on, c.stance_off, c.min_load, c.accel_threshold,
+                     max(1, int(c.accel_window)), c.rise_threshold, c.zupt_accel, c.zupt_gyro,
+                     c.zupt_samples, c.max_dt, 1.0 if c.use_imu_orientation else 0.0,
+                     c.strain_timeout, lm.c0, lm.c1, lm.c2], dtype=np.float64)
+
+
+def _new_state(c: DetectorConfig) -> np.ndarray:
+    s = np.zeros(_S_ACC0 + max(1, int(c.accel_window)), dtype=np.float64)
+    for k in (_S_T, _S_LOAD, _S_TSTRAIN, _S_TVMIN, _S_ONSET):
+        s[k] = math.nan
+    return s
+
+
+@njit(cache=True)
+def _acc_clear(s):
+    s[_S_ACCN] = 0.0
+    s[_S_ACCI] = 0.0
+
+
+@njit(cache=True)
+def _end_slip(s):
+    s[_S_SLIP] = 0.0
+    s[_S_ONSET] = math.nan
+    s[_S_DIST] = 0.0
+
+
+@njit(cache=True)
+def _strain_step(s, c, stamp, axial):
+    """One strain sample (mean of the axial gauges) -> load estimate; a return code."""
+    n = axial.shape[0]
+    tot = 0.0
+    for k in range(n):
+        tot += axial[k]
+    if not math.isfinite(stamp) or n == 0 or not math.isfinite(tot):
+        return STRAIN_NONFINITE
+    for k in range(n):
+        if not math.isfinite(axial[k]):
+            return STRAIN_NONFINITE
+    if not math.isnan(s[_S_TSTRAIN]) and stamp <= s[_S_TSTRAIN]:
+        return STRAIN_ORDER
+    s[_S_TSTRAIN] = stamp
+    s[_S_LOAD] = _strain_load(c[_C_C0], c[_C_C1], c[_C_C2], tot / n)
+    return OK
+
+
+@njit(cache=True)
+def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
+    """One IMU sample through steps 1-6 of the module doc; fills ``out``; a return code."""
+    if (not math.isfinite(stamp) or not math.isfinite(ax_b) or not math.isfinite(ay_b)
+            or not math.isfinite(az_b) or not math.isfinite(wx) or not math.isfinite(wy)
+            or not math.isfinite(wz) or (has_pitch and not math.isfinite(pitch))):
+        return IMU_NONFINITE
+    t_prev = s[_S_T]
+    if not math.isnan(t_prev) and stamp <= t_prev:
+        return IMU_ORDER
+    dt = 0.0 if math.isnan(t_prev) else stamp - t_prev
+    if dt > c[_C_MAX_DT]:  # a gap: the integral no longer means anything
+        s[_S_V] = 0.0
+        s[_S_VMIN] = 0.0
+        s[_S_TVMIN] = stamp
+        _acc_clear(s)
+        _end_slip(s)
+        dt = 0.0
+    s[_S_T] = stamp
+    # 1-2 attitude and floor-frame forward acceleration
+    if has_pitch and c[_C_USE_ORI] != 0.0:
+        s[_S_PITCH] = pitch
+    else:
+        s[_S_PITCH] += wy * dt
+    cp, sp = math.cos(s[_S_PITCH]), math.sin(s[_S_PITCH])
+    ax = cp * ax_b + sp * az_b  # (R_y(pitch) f)_x
+    # 3-4 load and stance
+    load = s[_S_LOAD]
+    if math.isnan(s[_S_TSTRAIN]) or stamp - s[_S_TSTRAIN] > c[_C_STRAIN_TIMEOUT]:
+        load = math.nan
+    W = c[_C_W]
+    finite_load = math.isfinite(load)
+    if not finite_load and s[_S_STANCE] != 0.0:
+        # no fresh strain: the load is unknown, so is the stance; declare nothing
+        s[_S_STANCE] = 0.0
+        _end_slip(s)
+    if finite_load:
+        if s[_S_STANCE] == 0.0 and load > c[_C_STANCE_ON] * W:
+            s[_S_STANCE] = 1.0
+            s[_S_V] = 0.0
+            s[_S_VMIN] = 0.0
+            s[_S_TVMIN] = stamp
+            s[_S_STILL] = 0.0
+            _acc_clear(s)
+        elif s[_S_STANCE] != 0.0 and load < c[_C_STANCE_OFF] * W:
+            s[_S_STANCE] = 0.0
+            _end_slip(s)
+    stance = s[_S_STANCE] != 0.0
+    # 5 velocity with zero-velocity updates
+    if stance:
+        if dt > 0:
+            s[_S_V] += 0.5 * (ax + s[_S_AXPREV]) * dt
+        if abs(ax) < c[_C_ZUPT_A] and abs(wy) < c[_C_ZUPT_G]:
+            s[_S_STILL] += 1.0
+        else:
+            s[_S_STILL] = 0.0
+        if s[_S_STILL] >= c[_C_ZUPT_N]:
+            s[_S_V] = 0.0
+            s[_S_VMIN] = 0.0
+            s[_S_TVMIN] = stamp
+            _end_slip(s)
+        if s[_S_V] < s[_S_VMIN]:
+            s[_S_VMIN] = s[_S_V]
+            s[_S_TVMIN] = stamp
+    s[_S_AXPREV] = ax
+    win = int(c[_C_WIN])
+    cnt = int(s[_S_ACCN])
+    i = int(s[_S_ACCI])
+    s[_S_ACC0 + i] = ax
+    i = (i + 1) % win
+    if cnt < win:
+        cnt += 1
+    s[_S_ACCN] = cnt
+    s[_S_ACCI] = i
+    rise = s[_S_V] - s[_S_VMIN]
+    # 6 slip decision
+    if stance and s[_S_SLIP] == 0.0:
+        tot = 0.0  # oldest first, as a running window sums
+        first = (i - cnt) % win
+        for k in range(cnt):
+            tot += s[_S_ACC0 + (first + k) % win]
+        mean_a = tot / cnt
+        if (rise > c[_C_RISE_THR] and mean_a > c[_C_ACCEL_THR]
+                and finite_load and load >= c[_C_MIN_LOAD] * W):
+            s[_S_SLIP] = 1.0
+            s[_S_ONSET] = stamp if math.isnan(s[_S_TVMIN]) else s[_S_TVMIN]
+            s[_S_DIST] = 0.0
+    slipping = s[_S_SLIP] != 0.0
+    if slipping:
+        s[_S_DIST] += max(rise, 0.0) * dt
+    conf = 0.0
+    if slipping:
+        conf = min(1.0, 0.5 + 0.5 * rise / (4.0 * c[_C_RISE_THR]))
+    elif stance:
+        conf = min(0.49, 0.49 * max(rise, 0.0) / c[_C_RISE_THR])
+    out[0] = stamp
+    out[1] = 1.0 if slipping else 0.0
+    out[2] = conf
+    out[3] = rise if slipping else 0.0
+    out[4] = s[_S_DIST] if slipping else 0.0
+    out[5] = s[_S_ONSET] if slipping else math.nan
+    out[6] = 1.0 if stance else 0.0
+    out[7] = load if finite_load else math.nan
+    out[8] = s[_S_V]
+    out[9] = ax
+    return OK
+
+
+@njit(cache=True)
+def _run(s, c, imu_t, accel, gyro, pitch, has_pitch, strain_t, strain, out, imu_code,
+         strain_code):  # has_pitch: one flag per IMU sample
+    """Whole time-ordered streams through the same steps; a strain sample goes before an
+    IMU sample of the same stamp (as the node holds the IMU back)."""
+    j = 0
+    ns = strain_t.shape[0]
+    for i in range(imu_t.shape[0]):
+        t = imu_t[i]
+        while j < ns and strain_t[j] <= t:
+            strain_code[j] = _strain_step(s, c, strain_t[j], strain[j])
+            j += 1
+        imu_code[i] = _imu_step(s, c, t, accel[i, 0], accel[i, 1], accel[i, 2], gyro[i, 0],
+                                gyro[i, 1], gyro[i, 2], pitch[i], has_pitch[i], out[i])
+    while j < ns:
+        strain_code[j] = _strain_step(s, c, strain_t[j], strain[j])
+        j += 1
+
+
+_WARM = False
+
+
+def _warm_up(c, n_state):
+    """Load (or compile) the compiled steps once per process, before the first real sample:
+    a node must not stall on its first IMU message while samples queue up."""
+    global _WARM
+    if _WARM:
+        return
+    s = np.zeros(n_state)
+    out = np.empty(len(OUTPUT_FIELDS))
+    _strain_step(s, c, 0.0, np.zeros(1))
+    _imu_step(s, c, 0.0, 0.0, 0.0, 9.8, 0.0, 0.0, 0.0, 0.0, True, out)
+    z = np.zeros(1)
+    _run(s, c, z + 1.0, np.zeros((1, 3)), np.zeros((1, 3)), z, np.zeros(1, np.bool_), z + 1.0,
+         np.zeros((1, 1)), np.empty((1, len(OUTPUT_FIELDS))), np.zeros(1, np.int64),
+         np.zeros(1, np.int64))
+    quaternion_pitch(1.0, 0.0, 0.0, 0.0)
+    _WARM = True
+
+
 class SlipDetector:
-    """Streaming detector: feed strain and IMU samples in time order, get one estimate per IMU sample."""
+    """Streaming detector: feed strain and IMU samples in time order, get one estimate per IMU sample.
+
+    ``cfg`` is read when the detector is made; after changing it (the node re-fits the load
+    model from the wrench) call ``refresh_config``; a replaced ``cfg.load_model`` is noticed.
+    """
 
     def __init__(self, config: DetectorConfig | None = None):
         self.cfg = config or DetectorConfig()
         self.rejected: dict[str, int] = {}
         self.last_rejection = ""
+        self._out = np.empty(len(OUTPUT_FIELDS))
+        self.refresh_config()
         self.reset()
+        _warm_up(self._c, self._s.shape[0])
+
+    def refresh_config(self):
+        self._c = _pack_config(self.cfg)
+        self._lm = self.cfg.load_model
 
     def reset(self):
-        self._t = None
-        self._pitch = 0.0
-        self._load = math.nan
-        self._t_strain = None
-        self._stance = False
-        self._v = 0.0
-        self._vmin = 0.0
-        self._t_vmin = None
-        self._still = 0
-        self._acc = deque(maxlen=max(1, self.cfg.accel_window))
-        self._slipping = False
-        self._onset = math.nan
-        self._dist = 0.0
-        self._ax_prev = 0.0
+        self._s = _new_state(self.cfg)
+
+    def _config(self) -> np.ndarray:
+        if self.cfg.load_model is not self._lm:
+            self.refresh_config()
+        return self._c
 
     # ---------------------------------------------------------------- input checks
-    def _reject(self, reason: str):
-        self.rejected[reason] = self.rejected.get(reason, 0) + 1
+    def _count(self, reason: str, n: int = 1):
+        self.rejected[reason] = self.rejected.get(reason, 0) + n
         self.last_rejection = reason
+
+    def _reject(self, reason: str):
+        self._count(reason)
         raise InputError(reason)
 
     def on_strain(self, stamp: float, axial_strains, frame_id: str | None = None) -> None:
         """Wall strain gauges (mean of the axial gauges) -> load estimate."""
         if frame_id is not None and frame_id != self.cfg.strain_frame:
             self._reject(f"strain frame {frame_id!r}, expected {self.cfg.strain_frame!r}")
-        vals = np.asarray(axial_strains, float)
-        if not math.isfinite(stamp) or vals.size == 0 or not np.all(np.isfinite(vals)):
-            self._reject("non-finite strain sample")
-        if self._t_strain is not None and stamp <= self._t_strain:
-            self._reject("out-of-order strain stamp")
-        self._t_strain = stamp
-        self._load = self.cfg.load_model.load(float(vals.mean()))
+        vals = np.ascontiguousarray(axial_strains, dtype=np.float64).reshape(-1)
+        try:
+            stamp = float(stamp)
+        except (TypeError, ValueError):
+            self._reject(REASONS[STRAIN_NONFINITE])
+        code = _strain_step(self._s, self._config(), stamp, vals)
+        if code != OK:
+            self._reject(REASONS[code])
 
     def on_imu(self, stamp: float, accel, gyro, pitch: float | None = None,
                frame_id: str | None = None) -> SlipEstimate:
         """One IMU sample (specific force m/s^2, angular rate rad/s, optional pitch rad)."""
-        c = self.cfg
-        if frame_id is not None and frame_id != c.imu_frame:
-            self._reject(f"imu frame {frame_id!r}, expected {c.imu_frame!r}")
-        a = np.asarray(accel, float)
-        w = np.asarray(gyro, float)
-        if (not math.isfinite(stamp) or a.shape != (3,) or w.shape != (3,)
-                or not np.all(np.isfinite(a)) or not np.all(np.isfinite(w))
-                or (pitch is not None and not math.isfinite(pitch))):
-            self._reject("non-finite imu sample")
-        if self._t is not None and stamp <= self._t:
-            self._reject("out-of-order imu stamp")
-        dt = 0.0 if self._t is None else stamp - self._t
-        if dt > c.max_dt:  # a gap: the integral no longer means anything
-            self._v = self._vmin = 0.0
-            self._t_vmin = stamp
-            self._acc.clear()
-            self._end_slip()
-            dt = 0.0
-        self._t = stamp
+        if frame_id is not None and frame_id != self.cfg.imu_frame:
+            self._reject(f"imu frame {frame_id!r}, expected {self.cfg.imu_frame!r}")
+        try:
+            ax, ay, az = (float(x) for x in accel)
+            wx, wy, wz = (float(x) for x in gyro)
+            stamp = float(stamp)
+            p = 0.0 if pitch is None else float(pitch)
+        except (TypeError, ValueError):
+            self._reject(REASONS[IMU_NONFINITE])
+        o = self._out
+        code = _imu_step(self._s, self._config(), stamp, ax, ay, az, wx, wy, wz, p,
+                         pitch is not None, o)
+        if code != OK:
+            self._reject(REASONS[code])
+        return SlipEstimate(float(o[0]), bool(o[1]), float(o[2]), float(o[3]), float(o[4]),
+                            float(o[5]), bool(o[6]), float(o[7]), float(o[8]), float(o[9]))
 
-        # 1-2 attitude and floor-frame forward acceleration
-        if pitch is not None and c.use_imu_orientation:
-            self._pitch = pitch
+    def run(self, imu_t, accel, gyro, pitch=None, strain_t=(), strain_axial=(),
+            has_pitch=None) -> dict:
+        """Whole streams (time-ordered arrays) through the same compiled step as ``on_imu``.
+
+        ``accel``, ``gyro``: (n, 3); ``pitch``: (n,) or None (integrate the gyro), NaN
+        where a sample has no orientation when ``has_pitch`` (n, bool) says which have one;
+        ``strain_axial``: (m, k) axial gauges per strain sample (the mean is used). Returns
+        the OUTPUT_FIELDS as arrays (one row per IMU sample; refused samples are NaN and
+        marked False in ``accepted``), plus ``strain_accepted``; refusals are counted in
+        ``rejected`` as by the streaming API.
+        """
+        imu_t = np.ascontiguousarray(imu_t, dtype=np.float64).reshape(-1)
+        n = imu_t.shape[0]
+        accel = np.ascontiguousarray(accel, dtype=np.float64).reshape(n, 3)
+        gyro = np.ascontiguousarray(gyro, dtype=np.float64).reshape(n, 3)
+        if pitch is None:
+            pitch, has_pitch = np.zeros(n), np.zeros(n, dtype=np.bool_)
         else:
-            self._pitch += w[1] * dt
-        cp, sp = math.cos(self._pitch), math.sin(self._pitch)
-        ax = cp * a[0] + sp * a[2]  # (R_y(pitch) f)_x
-        # 3-4 load and stance
-        load = self._load
-        if self._t_strain is None or stamp - self._t_strain > c.strain_timeout:
-            load = math.nan
-        W = c.weight
-        if not math.isfinite(load) and self._stance:
-            # no fresh strain: the load is unknown, so is the stance; declare nothing
-            self._stance = False
-            self._end_slip()
-        if math.isfinite(load):
-            if not self._stance and load > c.stance_on * W:
-                self._stance = True
-                self._v = self._vmin = 0.0
-                self._t_vmin = stamp
-                self._still = 0
-                self._acc.clear()
-            elif self._stance and load < c.stance_off * W:
-                self._stance = False
-                self._end_slip()
-        # 5 velocity with zero-velocity updates
-        if self._stance:
-            self._v += 0.5 * (ax + self._ax_prev) * dt if dt > 0 else 0.0
-            if abs(ax) < c.zupt_accel and abs(w[1]) < c.zupt_gyro:
-                self._still += 1
-            else:
-                self._still = 0
-            if self._still >= c.zupt_samples:
-                self._v = 0.0
-                self._vmin = 0.0
-                self._t_vmin = stamp
-                self._end_slip()
-            if self._v < self._vmin:
-                self._vmin = self._v
-                self._t_vmin = stamp
-        self._ax_prev = ax
-        self._acc.append(ax)
-        rise = self._v - self._vmin
-        # 6 slip decision
-        if self._stance and not self._slipping:
-            mean_a = sum(self._acc) / len(self._acc)
-            if (rise > c.rise_threshold and mean_a > c.accel_threshold
-                    and math.isfinite(load) and load >= c.min_load * W):
-                self._slipping = True
-                self._onset = self._t_vmin if self._t_vmin is not None else stamp
-                self._dist = 0.0
-        if self._slipping:
-            self._dist += max(rise, 0.0) * dt
-        conf = 0.0
-        if self._slipping:
-            conf = min(1.0, 0.5 + 0.5 * rise / (4.0 * c.rise_threshold))
-        elif self._stance:
-            conf = min(0.49, 0.49 * max(rise, 0.0) / c.rise_threshold)
-        return SlipEstimate(stamp, self._slipping, conf, rise if self._slipping else 0.0,
-                            self._dist if self._slipping else 0.0,
-                            self._onset if self._slipping else math.nan, self._stance,
-                            load if math.isfinite(load) else math.nan, self._v, ax)
+            pitch = np.ascontiguousarray(pitch, dtype=np.float64).reshape(n)
+            has_pitch = (np.ones(n, dtype=np.bool_) if has_pitch is None else
+                         np.ascontiguousarray(has_pitch, dtype=np.bool_).reshape(n))
+        strain_t = np.ascontiguousarray(strain_t, dtype=np.float64).reshape(-1)
+        m = strain_t.shape[0]
+        strain = np.asarray(strain_axial, dtype=np.float64)
+        strain = np.ascontiguousarray(strain.reshape(m, -1) if m else np.zeros((0, 1)))
+        out = np.full((n, len(OUTPUT_FIELDS)), np.nan)
+        ic = np.zeros(n, dtype=np.int64)
+        sc = np.zeros(m, dtype=np.int64)
+        _run(self._s, self._config(), imu_t, accel, gyro, pitch, has_pitch, strain_t,
+             strain, out, ic, sc)
+        for codes in (sc, ic):
+            bad = codes[codes != OK]
+            for code in np.unique(bad):
+                self._count(REASONS[int(code)], int(np.count_nonzero(bad == code)))
+        res = {k: out[:, i] for i, k in enumerate(OUTPUT_FIELDS)}
+        res["accepted"] = ic == OK
+        res["strain_accepted"] = sc == OK
+        return res
 
-    def _end_slip(self):
-        self._slipping = False
-        self._onset = math.nan
-        self._dist = 0.0
+    @property
+    def _stance(self) -> bool:
+        return bool(self._s[_S_STANCE])
+
+    @property
+    def _slipping(self) -> bool:
+        return bool(self._s[_S_SLIP])
 
     def health(self) -> dict:
         return {"rejected": dict(self.rejected), "last_rejection": self.last_rejection,
@@ -256,29 +484,11 @@ def run_batch(detector: SlipDetector, imu_t, accel, gyro, pitch, strain_t, strai
 
     Returns a dict of arrays (stamp, slipping, confidence, slip_velocity, slip_distance,
     onset_stamp, in_stance, estimated_normal_force, velocity, accel_x), one per IMU sample.
-    The same per-sample code as the node: offline evaluation and the live graph agree.
+    The same compiled per-sample step as the node: offline evaluation and the live graph
+    agree. Raises InputError on the first refused sample, as the streaming API would.
     """
-    n = len(imu_t)
-    out = {k: np.empty(n) for k in ("stamp", "slipping", "confidence", "slip_velocity",
-                                     "slip_distance", "onset_stamp", "in_stance",
-                                     "estimated_normal_force", "velocity", "accel_x")}
-    j = 0
-    ns = len(strain_t)
-    for i in range(n):
-        t = imu_t[i]
-        while j < ns and strain_t[j] <= t:
-            detector.on_strain(float(strain_t[j]), strain_axial[j])
-            j += 1
-        e = detector.on_imu(float(t), accel[i], gyro[i],
-                            None if pitch is None else float(pitch[i]))
-        out["stamp"][i] = e.stamp
-        out["slipping"][i] = e.slipping
-        out["confidence"][i] = e.confidence
-        out["slip_velocity"][i] = e.slip_velocity
-        out["slip_distance"][i] = e.slip_distance
-        out["onset_stamp"][i] = e.onset_stamp
-        out["in_stance"][i] = e.in_stance
-        out["estimated_normal_force"][i] = e.estimated_normal_force
-        out["velocity"][i] = e.velocity
-        out["accel_x"][i] = e.accel_x
+    res = detector.run(imu_t, accel, gyro, pitch, strain_t, strain_axial)
+    if not (res["accepted"].all() and res["strain_accepted"].all()):
+        raise InputError(detector.last_rejection)
+    out = {k: res[k] for k in OUTPUT_FIELDS}
     return out

@@ -23,7 +23,7 @@ from slipsole_msgs.msg import SlipState, WallStrain
 from slipsole_common.rosnode import (Diagnostics, declare, reliable, run_node,
                                      s_to_stamp, sensor_subscription_qos, stamp_to_s)
 from slipsole_detector.detector import (DetectorConfig, InputError, SlipDetector,
-                                        StrainLoadModel)
+                                        StrainLoadModel, quaternion_pitch)
 
 RANGES = {
     "body_mass": (1.0, 500.0, "kg, the wearer; load thresholds are fractions of its weight"),
@@ -56,9 +56,8 @@ NODE_PARAMS = {
 
 
 def pitch_from_quaternion(q) -> float:
-    """Pitch (rotation about y, REP 103) of a unit quaternion."""
-    s = 2.0 * (q.w * q.y - q.z * q.x)
-    return math.asin(max(-1.0, min(1.0, s)))
+    """Pitch (rotation about y, REP 103) of a unit quaternion (the core's function)."""
+    return float(quaternion_pitch(q.w, q.x, q.y, q.z))
 
 
 class SlipDetectorNode(Node):
