@@ -217,6 +217,15 @@ class Health:
     OK, WARN, ERROR = 0, 1, 2
 
 
+def _clock(now_s):
+    """The node clock as a float, or None if it is not running (None, NaN, not a number)."""
+    try:
+        now_s = float(now_s)
+    except (TypeError, ValueError):
+        return None
+    return now_s if _isfinite(now_s) else None
+
+
 def _finite(*values) -> bool:
     try:
         return all(math.isfinite(float(v)) for v in values)
@@ -225,6 +234,8 @@ def _finite(*values) -> bool:
 
 
 _READY, _FIRED, _REFILLING = 'ready', 'fired', 'refilling'
+_PHASE_STATE = {_READY: State.ARMED, _FIRED: State.FIRED, _REFILLING: State.REFILLING}
+_isfinite = math.isfinite
 
 
 class ValveController:
@@ -267,7 +278,8 @@ class ValveController:
         self.last_rejection = ''
         self.last_rejection_detail = ''
         self._last_rejection_now = None
-        self.last_outcome = 'nothing processed yet'
+        self._outcome = 'nothing processed yet'   # or a state (int): 'accepted; <state>'
+        self._rejected_count = 0
         self.events = []               # (now_s, text) of state changes, newest last, bounded
 
     # ------------------------------------------------------------ state
@@ -279,7 +291,17 @@ class ValveController:
             return State.DISARMED
         if not self._fed:
             return State.IDLE
-        return {_READY: State.ARMED, _FIRED: State.FIRED, _REFILLING: State.REFILLING}[self._phase]
+        return _PHASE_STATE[self._phase]
+
+    @property
+    def last_outcome(self) -> str:
+        """What became of the last slip state (accepted and the state then, sent, rejected)."""
+        out = self._outcome
+        return f'accepted; {State.name(out)}' if isinstance(out, int) else out
+
+    @last_outcome.setter
+    def last_outcome(self, text: str):
+        self._outcome = str(text)
 
     @property
     def state_name(self) -> str:
@@ -305,7 +327,7 @@ class ValveController:
 
     @property
     def rejected_total(self) -> int:
-        return sum(self.rejections.values())
+        return self._rejected_count
 
     def _event(self, now, text):
         self.events.append((now, text))
@@ -313,6 +335,7 @@ class ValveController:
 
     def _reject(self, reason, detail, now):
         self.rejections[reason] = self.rejections.get(reason, 0) + 1
+        self._rejected_count += 1
         self.last_rejection = reason
         self.last_rejection_detail = detail
         self._last_rejection_now = now if now is not None else self._last_now
@@ -348,12 +371,10 @@ class ValveController:
     def on_slip_state(self, stamp_s, slipping, confidence, in_stance, estimated_normal_force,
                       slip_velocity, frame_id, now_s, *, slip_distance=0.0) -> Optional[Command]:
         """Process one slip state; the open (or a pending close) command it causes, if any."""
-        if now_s is not None and _finite(now_s):
-            now_s = float(now_s)
+        now_s = _clock(now_s)
+        if now_s is not None:
             self._last_now = now_s
             self._watchdog(now_s)
-        else:
-            now_s = None
         bad = self._check_slip_state(stamp_s, confidence, estimated_normal_force, slip_velocity,
                                      slip_distance, frame_id, now_s)
         if bad is not None:
@@ -386,10 +407,17 @@ class ValveController:
             self.last_outcome = (f'accepted; sent seq {cmd.sequence} '
                                  f'{"open" if cmd.open else "close"}: {cmd.reason}')
         else:
-            self.last_outcome = f'accepted; {self.state_name}'
+            self._outcome = self.state
         return cmd
 
     def _check_slip_state(self, stamp, confidence, force, velocity, distance, frame_id, now):
+        try:   # the common case first: five finite floats, in range, the sole frame, in time
+            if (_isfinite(stamp) and _isfinite(force) and _isfinite(velocity)
+                    and _isfinite(distance) and 0.0 <= confidence <= 1.0
+                    and frame_id == self.config.sole_frame):
+                return self._time_check('slip_state', float(stamp), self._last_stamp, now)
+        except TypeError:
+            pass
         values = {'stamp': stamp, 'confidence': confidence, 'estimated_normal_force': force,
                   'slip_velocity': velocity, 'slip_distance': distance}
         for name, value in values.items():
@@ -405,11 +433,9 @@ class ValveController:
     def on_valve_state(self, stamp_s, last_sequence, valve_open, open_fraction, bladder_empty,
                        pressure, now_s) -> Optional[Command]:
         """Process one firmware valve state (refill tracking); never causes an open command."""
-        if now_s is not None and _finite(now_s):
-            now_s = float(now_s)
+        now_s = _clock(now_s)
+        if now_s is not None:
             self._last_now = now_s
-        else:
-            now_s = None
         bad = self._check_valve_state(stamp_s, valve_open, open_fraction, bladder_empty,
                                       pressure, now_s)
         if bad is not None:
