@@ -38,9 +38,12 @@ from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import NamedTuple
 
+import numpy as np
 import yaml
+from numba import njit
 
 from . import qos as qosmod
+from .columnar import Columns, Unsupported, decode_columns
 from .mcap_io import McapFormatError, McapScan, McapWriter
 from .sqlite_io import Sqlite3Scan, Sqlite3Writer
 from .types import DefinitionError, TypeRegistry, normalize_type
@@ -91,6 +94,59 @@ class Topic:
     @property
     def key(self):
         return (self.name, self.type)
+
+
+@njit(cache=True)
+def _gather_rows(buf, offsets, rows, cols, out):
+    """out[rows[i], j] = buf[offsets[i] + cols[j]]: the wanted bytes of each payload."""
+    for i in range(offsets.shape[0]):
+        o = offsets[i]
+        r = rows[i]
+        for j in range(cols.shape[0]):
+            out[r, j] = buf[o + cols[j]]
+
+
+class RawColumn:
+    """The raw CDR payloads of one topic, in the order ``messages`` yields them.
+
+    Held as pieces (a uint8 buffer and offsets into it, one piece per chunk or file) so that
+    no Python object is made per message: ``matrix`` gathers equal-length payloads into an
+    (n, L) array with one numpy indexing per piece.
+    """
+
+    def __init__(self, topic: Topic, pieces: list):
+        self.topic = topic
+        self._bufs = [p[0] for p in pieces]
+        if pieces:
+            lt = np.concatenate([p[1] for p in pieces])
+            piece = np.concatenate([np.full(len(p[1]), k, dtype=np.int64)
+                                    for k, p in enumerate(pieces)])
+            off = np.concatenate([p[2] for p in pieces])
+            ln = np.concatenate([p[3] for p in pieces])
+            order = np.argsort(lt, kind='stable')
+            self.log_time, self._piece = lt[order], piece[order]
+            self._off, self.length = off[order], ln[order]
+        else:
+            self.log_time = self._piece = self._off = self.length = np.zeros(0, np.int64)
+
+    def __len__(self):
+        return len(self.log_time)
+
+    def payload(self, i: int) -> bytes:
+        o = int(self._off[i])
+        return self._bufs[self._piece[i]][o:o + int(self.length[i])].tobytes()
+
+    def matrix(self, idx: np.ndarray, width: int, columns=None) -> np.ndarray:
+        """Payloads ``idx`` (all ``width`` bytes long) as a (len(idx), width) uint8 array; or
+        only their bytes at ``columns`` (sorted byte offsets), (len(idx), len(columns))."""
+        cols = (np.arange(width, dtype=np.int64) if columns is None
+                else np.asarray(columns, dtype=np.int64))
+        out = np.empty((len(idx), len(cols)), dtype=np.uint8)
+        pieces = self._piece[idx]
+        for k in np.unique(pieces):
+            sel = np.flatnonzero(pieces == k)
+            _gather_rows(self._bufs[k], self._off[idx[sel]], sel, cols, out)
+        return out
 
 
 def _same_topic(a: str, b: str) -> bool:
@@ -187,7 +243,7 @@ class BagReader:
                                     f'rebuilds it)')
             return
         try:
-            doc = yaml.safe_load(mpath.read_text())
+            doc = qosmod.safe_load(mpath.read_text())
             info = doc['rosbag2_bagfile_information']
             if not isinstance(info, dict):
                 raise TypeError('rosbag2_bagfile_information is not a mapping')
@@ -392,7 +448,7 @@ class BagReader:
                     text = getattr(scan, 'metadata_text', None)
                 if text:
                     try:
-                        info = yaml.safe_load(text)
+                        info = qosmod.safe_load(text)
                         self.version = info.get('version', self.version)
                         self.ros_distro = self.ros_distro or info.get('ros_distro')
                     except (yaml.YAMLError, AttributeError):
@@ -542,6 +598,97 @@ class BagReader:
                 self.problem(sev, text)
             scan.problems.clear()
 
+    def raw_columns(self, topics=None) -> dict[str, RawColumn]:
+        """The raw payloads of ``topics`` (default all), by topic name, without decoding.
+
+        The same messages in the same order as ``messages`` (log time, stable), read without
+        a Python object per message: the fast path of offline evaluation.
+        """
+        wanted = {t.key: t for t in self.select(topics)}
+        pieces: dict[tuple, list] = {k: [] for k in wanted}
+        decompress = None
+        if self.compression_mode == 'message':
+            try:
+                from compression import zstd
+            except ImportError:
+                from backports import zstd
+            decompress = zstd.decompress
+        for _f, scan, mapping in self._scans:
+            local = {lid: t.key for lid, t in mapping.items() if t.key in wanted}
+            if not local:
+                continue
+            if isinstance(scan, McapScan):
+                for seg in sorted(scan.segments, key=lambda sg: (sg.start, sg.offset)):
+                    buf, lt, ch, off, ln = scan.segment_index(seg)
+                    for lid, key in local.items():
+                        sel = ch == lid
+                        if sel.any():
+                            pieces[key].append((buf, lt[sel], off[sel], ln[sel]))
+            else:
+                for lid, key in local.items():
+                    ts, datas = scan.topic_messages(lid)
+                    if ts:
+                        pieces[key].append(_join(ts, datas))
+        for _f, scan, _m in self._scans:
+            for sev, text in scan.problems:
+                self.problem(sev, text)
+            scan.problems.clear()
+        out = {}
+        for key, t in wanted.items():
+            col = RawColumn(t, pieces[key])
+            if decompress is not None and len(col):
+                datas = []
+                keep = []
+                for i in range(len(col)):
+                    try:
+                        datas.append(decompress(col.payload(i)))
+                        keep.append(i)
+                    except Exception as exc:  # noqa: BLE001
+                        self.problem('error', f'topic {t.name}: a message at '
+                                              f'{int(col.log_time[i])} cannot be decompressed '
+                                              f'({exc}); skipped')
+                col = RawColumn(t, [_join(list(col.log_time[keep]), datas)] if datas else [])
+            if t.name in out:   # the same name with two types: keep both apart
+                out[f'{t.name} [{t.type}]'] = col
+            else:
+                out[t.name] = col
+        return out
+
+    def columns(self, topics=None, fields=None) -> dict[str, Columns]:
+        """Decoded ``topics`` as numpy columns (``columnar.Columns``), by topic name.
+
+        Column-wise where the topic's messages share a layout (sensor streams), else decoded
+        per message with the same rosbags definitions as ``decode``; a topic whose type
+        cannot be decoded is reported (naming the type) and left out, as ``decoded`` does.
+        ``fields``: topic name -> the numeric fields wanted (``columnar.decode_columns``);
+        a topic not in it gets every field.
+        """
+        out = {}
+        for name, raw in self.raw_columns(topics).items():
+            t = raw.topic
+            cols = None
+            if t.type not in self.registry.alt and self.registry.has(t.type):
+                try:
+                    cols = decode_columns(self.registry.store.fielddefs, t.name, t.type, raw,
+                                          (fields or {}).get(t.name))
+                except Unsupported:
+                    cols = None
+            if cols is None:
+                objs, times = [], []
+                try:
+                    for i in range(len(raw)):
+                        msg = BagMessage(t.name, t.type, t.msgdef, int(raw.log_time[i]),
+                                         raw.payload(i))
+                        objs.append(self.decode(msg))
+                        times.append(msg.stamp_ns)
+                except DefinitionError as exc:
+                    self.problem('error', f'topic {t.name}: {exc}')
+                    if not objs:
+                        continue
+                cols = Columns.from_objects(t.name, t.type, times, objs)
+            out[name] = cols
+        return out
+
     def decode(self, msg: BagMessage):
         """Decode one message (rosbags object); DefinitionError names the type."""
         try:
@@ -571,6 +718,16 @@ class BagReader:
             yield msg, obj
         if strict and failed:
             raise DefinitionError('; '.join(f'{t}: {e}' for t, e in failed.items()))
+
+
+def _join(ts: list, datas: list):
+    """One piece (buffer, log_time, offset, length) from lists of stamps and payloads."""
+    ln = np.fromiter((len(d) for d in datas), dtype=np.int64, count=len(datas))
+    off = np.zeros(len(datas), dtype=np.int64)
+    if len(datas) > 1:
+        np.cumsum(ln[:-1], out=off[1:])
+    return (np.frombuffer(b''.join(datas), dtype=np.uint8), np.asarray(ts, dtype=np.int64),
+            off, ln)
 
 
 def _scan_start(scan):

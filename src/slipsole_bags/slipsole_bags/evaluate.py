@@ -14,7 +14,6 @@ when a simulated bag carries it.
 from __future__ import annotations
 
 import argparse
-import heapq
 import json
 import math
 import sys
@@ -23,33 +22,37 @@ from pathlib import Path
 
 import numpy as np
 
-from slipsole_detector.detector import (DetectorConfig, InputError, SlipDetector,
-                                        StrainLoadModel)
+from slipsole_detector.detector import (DetectorConfig, SlipDetector, StrainLoadModel,
+                                        quaternion_pitch_array)
 from slipsole_detector.impulse import FrictionImpulseMonitor
 from slipsole_valves.controller import ControllerConfig, ValveController
 
 from .bagio import BagReader
+from .columnar import Columns
 
 TOPICS = ("imu", "wall_strain", "ground_wrench", "valve_state", "slip_state",
           "valve_command", "truth")
-# processing order at equal stamps: what the nodes see first
-ORDER = {"wall_strain": 0, "ground_wrench": 1, "valve_state": 2, "imu": 3}
-
-
-def _t(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def _pitch(q) -> float:
-    s = 2.0 * (q.w * q.y - q.z * q.x)
-    return math.asin(max(-1.0, min(1.0, s)))
+# the numeric fields used of each (strings are always decoded)
+FIELDS = {
+    "imu": ("header.stamp", "orientation", "orientation_covariance", "angular_velocity",
+            "linear_acceleration"),
+    "wall_strain": ("header.stamp", "strain"),
+    "ground_wrench": ("header.stamp", "wrench.force"),
+    "valve_state": ("header.stamp", "last_sequence", "valve_open", "open_fraction",
+                    "bladder_empty", "pressure"),
+    "slip_state": ("header.stamp", "slipping"),
+    "valve_command": ("header.stamp", "open"),
+    "truth": ("header.stamp", "m2_velocity", "m2_position"),
+}
+# processing order at equal stamps, what the nodes see first: wall_strain, ground_wrench,
+# valve_state, imu (the detector node holds an IMU sample back for the strain of its instant)
 
 
 def read_streams(bag, namespace: str = "") -> tuple[dict, list]:
-    """Decoded messages of the topics the evaluation uses, by topic name (no namespace)."""
+    """The topics the evaluation uses as ``Columns`` (bagio.BagReader.columns), by topic name
+    without the namespace; and the problems the reader found."""
     pre = "/" + namespace.strip("/") + "/" if namespace.strip("/") else "/"
     want = {pre + t: t for t in TOPICS}
-    out = {t: [] for t in TOPICS}
     with BagReader(bag) as r:
         names = [t.name for t in r.select()]
         missing = [want_t for want_t in ("imu", "wall_strain") if pre + want_t not in names]
@@ -57,101 +60,174 @@ def read_streams(bag, namespace: str = "") -> tuple[dict, list]:
             raise ValueError(f"{bag}: no {', '.join(pre + m for m in missing)} topic: the "
                              f"detector needs the IMU and the wall strain gauges "
                              f"(topics in the bag: {', '.join(names) or 'none'})")
-        for msg, obj in r.decoded(topics=[n for n in want if n in names]):
-            out[want[msg.topic]].append(obj)
+        cols = r.columns([n for n in want if n in names],
+                         fields={pre + t: f for t, f in FIELDS.items()})
         problems = [str(p) for p in r.problems]
-    return out, problems
+    return {want[n]: c for n, c in cols.items() if n in want}, problems
+
+
+def _frame_ok(cols: Columns, expected: str) -> tuple[np.ndarray, dict]:
+    """Which messages carry the expected frame id; the wrong ones by frame."""
+    frames = cols.text("header.frame_id")
+    if isinstance(frames, str):
+        ok = np.full(len(cols), frames == expected)
+        return ok, ({} if frames == expected else {frames: len(cols)})
+    frames = np.asarray(frames, dtype=object)
+    ok = frames == expected
+    wrong = {}
+    for f in frames[~ok]:
+        wrong[f] = wrong.get(f, 0) + 1
+    return ok, wrong
+
+
+def _axial(cols: Columns) -> np.ndarray:
+    """(n, k) axial gauge strains of a WallStrain stream (NaN where a message has none)."""
+    names = cols.text("gauge_names")
+    strain = cols.num("strain")
+    if type(names) is list and strain.dtype != object:   # the same gauges in every message
+        idx = [k for k, n in enumerate(names) if n.endswith("_axial")]
+        if idx and strain.ndim == 2 and strain.shape[1] == len(names):
+            return np.ascontiguousarray(strain[:, idx], dtype=float)
+        return np.full((len(cols), 1), np.nan)
+    # names or lengths differ between messages: the mean of each message's axial gauges
+    per_names = cols.text_per_message("gauge_names")
+    out = np.full((len(cols), 1), np.nan)
+    for i, (nm, row) in enumerate(zip(per_names, strain)):
+        row = np.asarray(row, dtype=float)
+        idx = [k for k, n in enumerate(nm) if n.endswith("_axial")]
+        if idx and len(row) == len(nm):
+            out[i, 0] = row[idx].mean()
+    return out
 
 
 def evaluate_streams(streams: dict, detector: DetectorConfig | None = None,
                      controller: ControllerConfig | None = None, mass: float = 70.0,
                      mu: float = 0.25) -> dict:
-    """Run the three cores over decoded streams; the report as a dict (JSON-ready)."""
+    """Run the three cores over the streams (``Columns``); the report as a dict (JSON-ready).
+
+    The detector runs as one compiled pass over the time-ordered IMU and strain streams
+    (``SlipDetector.run``, the node's own step); the controller sees each estimate in stamp
+    order interleaved with the firmware's valve states; the monitor gets the wrench, the
+    velocity estimates and the actuations.
+    """
     dcfg = detector or DetectorConfig(body_mass=mass)
     ccfg = controller or ControllerConfig(body_mass=dcfg.body_mass)
     det = SlipDetector(dcfg)
     ctl = ValveController(ccfg)
     mon = FrictionImpulseMonitor(mass, mu)
-    events = []
-    for topic in ORDER:
-        for i, m in enumerate(streams.get(topic, [])):
-            events.append((_t(m.header.stamp), ORDER[topic], i, topic, m))
-    heapq.heapify(events)
-    slip_t, slip_v, slipping, onset, in_stance, normal = [], [], [], [], [], []
-    commands = []
     refused = {"detector": 0, "controller": 0}
-    while events:
-        t, _, _, topic, m = heapq.heappop(events)
-        if topic == "wall_strain":
-            idx = [k for k, n in enumerate(m.gauge_names) if n.endswith("_axial")]
-            try:
-                det.on_strain(t, np.asarray(m.strain, float)[idx], m.header.frame_id)
-            except InputError:
-                refused["detector"] += 1
-        elif topic == "ground_wrench":
-            mon.add_wrench(t, m.wrench.force.z, m.wrench.force.x)
-        elif topic == "valve_state":
-            ctl.on_valve_state(t, m.last_sequence, list(m.valve_open), list(m.open_fraction),
-                               list(m.bladder_empty), list(m.pressure), t)
-        else:  # imu
-            a, w = m.linear_acceleration, m.angular_velocity
-            pitch = _pitch(m.orientation) if m.orientation_covariance[0] >= 0.0 else None
-            try:
-                e = det.on_imu(t, (a.x, a.y, a.z), (w.x, w.y, w.z), pitch, m.header.frame_id)
-            except InputError:
-                refused["detector"] += 1
-                continue
-            slip_t.append(t)
-            slip_v.append(e.slip_velocity)
-            slipping.append(e.slipping)
-            onset.append(e.onset_stamp)
-            in_stance.append(e.in_stance)
-            normal.append(e.estimated_normal_force)
-            mon.add_velocity(t, e.slip_velocity)
-            n_before = ctl.rejected_total
-            cmd = ctl.on_slip_state(t, e.slipping, e.confidence, e.in_stance,
-                                    e.estimated_normal_force, e.slip_velocity,
-                                    "sole_link", t, slip_distance=e.slip_distance)
-            if ctl.rejected_total != n_before:
-                refused["controller"] += 1
-            if cmd is not None:
-                commands.append({"stamp": cmd.stamp, "sequence": cmd.sequence,
-                                 "open": cmd.open, "mask": cmd.bladder_mask,
-                                 "reason": cmd.reason})
-                if cmd.open:
-                    mon.mark_actuation(cmd.stamp)
-    sl = np.array(slipping, bool)
-    st = np.array(slip_t)
-    first = int(np.argmax(sl)) if sl.any() else None
+    empty = Columns("", "", np.zeros(0, np.int64))
+
+    # the detector: IMU and strain with the expected frames, in stamp order
+    imu = streams.get("imu") or empty
+    ws = streams.get("wall_strain") or empty
+    ok_i, wrong_i = _frame_ok(imu, dcfg.imu_frame) if len(imu) else (np.zeros(0, bool), {})
+    ok_s, wrong_s = _frame_ok(ws, dcfg.strain_frame) if len(ws) else (np.zeros(0, bool), {})
+    for f, n in wrong_i.items():
+        det._count(f"imu frame {f!r}, expected {dcfg.imu_frame!r}", n)
+    for f, n in wrong_s.items():
+        det._count(f"strain frame {f!r}, expected {dcfg.strain_frame!r}", n)
+    refused["detector"] += sum(wrong_i.values()) + sum(wrong_s.values())
+    if len(imu):
+        ti = imu.stamp()[ok_i]
+        oi = np.argsort(ti, kind="stable")
+        acc = np.column_stack([imu.num(f"linear_acceleration.{a}") for a in "xyz"])[ok_i][oi]
+        gyr = np.column_stack([imu.num(f"angular_velocity.{a}") for a in "xyz"])[ok_i][oi]
+        q = [np.ascontiguousarray(imu.num(f"orientation.{a}")[ok_i][oi], dtype=float)
+             for a in "wxyz"]
+        has_pitch = imu.num("orientation_covariance")[:, 0][ok_i][oi] >= 0.0
+        pitch = quaternion_pitch_array(*q)
+        ti = ti[oi]
+    else:
+        ti, acc, gyr = np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3))
+        pitch, has_pitch = np.zeros(0), np.zeros(0, bool)
+    if len(ws):
+        ts = ws.stamp()[ok_s]
+        os_ = np.argsort(ts, kind="stable")
+        ts, axial = ts[os_], _axial(ws)[ok_s][os_]
+    else:
+        ts, axial = np.zeros(0), np.zeros((0, 1))
+    n_before = sum(det.rejected.values())
+    est = det.run(ti, acc, gyr, pitch, ts, axial, has_pitch=has_pitch)
+    refused["detector"] += sum(det.rejected.values()) - n_before
+    good = est["accepted"]
+    t_e = est["stamp"][good]
+    slipping = est["slipping"][good] > 0.5
+    v_e = est["slip_velocity"][good]
+    normal = est["estimated_normal_force"][good]
+
+    # the controller: estimates and valve states in stamp order (valve state first on a tie)
+    vs = streams.get("valve_state") or empty
+    if len(vs):
+        vt = vs.stamp()
+        ov = np.argsort(vt, kind="stable")
+        v_rows = list(zip(vt[ov].tolist(), vs.num("last_sequence")[ov].tolist(),
+                          vs.num("valve_open")[ov].tolist(),
+                          vs.num("open_fraction")[ov].tolist(),
+                          vs.num("bladder_empty")[ov].tolist(), vs.num("pressure")[ov].tolist()))
+    else:
+        v_rows = []
+    commands = []
+    k = 0
+    on_valve, on_slip = ctl.on_valve_state, ctl.on_slip_state
+    for t, sl, cf, st, fn, v, d in zip(t_e.tolist(), slipping.tolist(),
+                                       est["confidence"][good].tolist(),
+                                       (est["in_stance"][good] > 0.5).tolist(), normal.tolist(),
+                                       v_e.tolist(), est["slip_distance"][good].tolist()):
+        while k < len(v_rows) and v_rows[k][0] <= t:
+            r = v_rows[k]
+            on_valve(r[0], r[1], r[2], r[3], r[4], r[5], r[0])
+            k += 1
+        n_before = ctl.rejected_total
+        cmd = on_slip(t, sl, cf, st, fn, v, "sole_link", t, slip_distance=d)
+        if ctl.rejected_total != n_before:
+            refused["controller"] += 1
+        if cmd is not None:
+            commands.append({"stamp": cmd.stamp, "sequence": cmd.sequence, "open": cmd.open,
+                             "mask": cmd.bladder_mask, "reason": cmd.reason})
+    for r in v_rows[k:]:
+        on_valve(r[0], r[1], r[2], r[3], r[4], r[5], r[0])
+
+    # the monitor
+    gw = streams.get("ground_wrench") or empty
+    if len(gw):
+        tw = gw.stamp()
+        ow = np.argsort(tw, kind="stable")
+        mon.add_wrench_batch(tw[ow], gw.num("wrench.force.z")[ow], gw.num("wrench.force.x")[ow])
+    mon.add_velocity_batch(t_e, v_e)
+    for c in commands:
+        if c["open"]:
+            mon.mark_actuation(c["stamp"])
+
+    first = int(np.argmax(slipping)) if slipping.any() else None
     opens = [c for c in commands if c["open"]]
     rep = {
-        "samples": {"imu": len(streams.get("imu", [])),
-                    "wall_strain": len(streams.get("wall_strain", [])),
-                    "ground_wrench": len(streams.get("ground_wrench", [])),
-                    "valve_state": len(streams.get("valve_state", []))},
+        "samples": {"imu": len(imu), "wall_strain": len(ws), "ground_wrench": len(gw),
+                    "valve_state": len(vs)},
         "refused": refused,
-        "detection_time_s": float(st[first]) if first is not None else None,
-        "onset_estimate_s": float(onset[first]) if first is not None else None,
-        "peak_estimated_slip_velocity_mps": float(max(slip_v)) if slip_v else None,
+        "detection_time_s": float(t_e[first]) if first is not None else None,
+        "onset_estimate_s": float(est["onset_stamp"][good][first]) if first is not None
+        else None,
+        "peak_estimated_slip_velocity_mps": float(v_e.max()) if v_e.size else None,
         "valve_commands": commands,
         "actuation_command_s": opens[0]["stamp"] if opens else None,
         "actuated": bool(opens),
         "impulse_reports": [r.to_dict() for r in mon.reports()],
         "monitor_summary": mon.summary(),
-        "_series": {"t": st, "slip_velocity": np.array(slip_v), "slipping": sl,
-                    "normal": np.array(normal)},
+        "_series": {"t": t_e, "slip_velocity": v_e, "slipping": slipping, "normal": normal},
     }
-    live = streams.get("slip_state", [])
-    if live:
-        ld = [_t(m.header.stamp) for m in live if m.slipping]
-        rep["live_detection_time_s"] = min(ld) if ld else None
-    lc = [_t(m.header.stamp) for m in streams.get("valve_command", []) if m.open]
-    if streams.get("valve_command") is not None and streams.get("valve_command"):
-        rep["live_actuation_command_s"] = min(lc) if lc else None
-    truth = streams.get("truth", [])
-    if truth:
-        v = np.array([m.m2_velocity[0] for m in truth])
-        x = np.array([m.m2_position[0] for m in truth])
+    live = streams.get("slip_state")
+    if live is not None and len(live):
+        lt = live.stamp()[live.num("slipping").astype(bool)]
+        rep["live_detection_time_s"] = float(lt.min()) if lt.size else None
+    vc = streams.get("valve_command")
+    if vc is not None and len(vc):
+        lc = vc.stamp()[vc.num("open").astype(bool)]
+        rep["live_actuation_command_s"] = float(lc.min()) if lc.size else None
+    truth = streams.get("truth")
+    if truth is not None and len(truth):
+        v = truth.num("m2_velocity")[:, 0]
+        x = truth.num("m2_position")[:, 0]
         rep["truth"] = {"peak_sole_speed_mps": float(v.max()),
                         "sole_forward_travel_m": float(x.max() - x[0])}
     return rep
@@ -165,8 +241,9 @@ def evaluate_bag(bag, out: Path | None = None, *, mass=70.0, mu=0.25, detector=N
     rep = evaluate_streams(streams, detector, controller, mass, mu)
     t2 = time.perf_counter()
     series = rep.pop("_series")
-    imu = streams["imu"]
-    dur = (_t(imu[-1].header.stamp) - _t(imu[0].header.stamp)) if len(imu) > 1 else 0.0
+    imu = streams.get("imu")
+    ti = imu.stamp() if imu is not None and len(imu) else np.zeros(0)
+    dur = float(ti.max() - ti.min()) if len(ti) > 1 else 0.0
     rep.update({"bag": str(bag), "problems": problems, "data_seconds": dur,
                 "read_seconds": t1 - t0, "evaluate_seconds": t2 - t1,
                 "realtime_factor": dur / (t2 - t0) if t2 > t0 else None,
@@ -188,7 +265,7 @@ def _figure(path, series, rep, streams):
     ax[0].plot(series["t"], series["slip_velocity"], label="estimated slip velocity (rise)")
     if "truth" in rep:
         tr = streams["truth"]
-        ax[0].plot([_t(m.header.stamp) for m in tr], [m.m2_velocity[0] for m in tr], "k:",
+        ax[0].plot(tr.stamp(), tr.num("m2_velocity")[:, 0], "k:",
                    label="truth: sole speed (simulated bags)")
     for c in rep["valve_commands"]:
         ax[0].axvline(c["stamp"], color="r" if c["open"] else "g", lw=0.8)
@@ -196,8 +273,9 @@ def _figure(path, series, rep, streams):
         ax[0].axvline(rep["detection_time_s"], color="C1", ls="--", lw=0.8, label="detection")
     ax[0].set(ylabel="m/s", title="offline evaluation: detector, valve controller, monitor")
     ax[0].legend(fontsize=8)
-    w = streams.get("ground_wrench", [])
-    ax[1].plot([_t(m.header.stamp) for m in w], [m.wrench.force.z for m in w], label="F_N")
+    w = streams.get("ground_wrench")
+    if w is not None and len(w):
+        ax[1].plot(w.stamp(), w.num("wrench.force.z"), label="F_N")
     ax[1].plot(series["t"], series["normal"], "--", label="estimated from strain")
     ax[1].set(xlabel="time [s]", ylabel="N")
     ax[1].legend(fontsize=8)

@@ -20,6 +20,9 @@ import struct
 import zlib
 from dataclasses import dataclass, field
 
+import numpy as np
+from numba import njit
+
 MAGIC = b'\x89MCAP0\r\n'
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
@@ -245,6 +248,7 @@ class Segment:
     data_length: int = 0
     loose: list = field(default_factory=list)   # loose: (log_time, channel, data_off, data_len)
     count: int = 0
+    verified: bool = False       # CRC checked
 
 
 def _decompress(compression: str, data: bytes, usize: int, partial=False) -> bytes:
@@ -264,6 +268,56 @@ def _decompress(compression: str, data: bytes, usize: int, partial=False) -> byt
             return lz4.frame.LZ4FrameDecompressor().decompress(data)
         return lz4.frame.decompress(data)
     raise McapFormatError(f'unsupported chunk compression {compression!r}')
+
+
+@njit(cache=True)
+def _le(buf, pos, nbytes):
+    v = np.int64(0)
+    for k in range(nbytes):
+        v |= np.int64(buf[pos + k]) << np.int64(8 * k)
+    return v
+
+
+@njit(cache=True)
+def _chunk_records(buf):
+    """Walk the records of a chunk's data without a Python object per record.
+
+    Returns (status, message rows, other rows): message rows (log_time, channel, data
+    offset, data length) of every message record, other rows (opcode, body start, end) of
+    every other record; status 0 if the walk reached the end, 1 if a record runs past the
+    end (a cut-off or malformed chunk), 2 if a message record is too short for its header.
+    """
+    n = buf.shape[0]
+    cap = n // 31 + 1
+    msg = np.empty((cap, 4), dtype=np.int64)
+    other = np.empty((n // 9 + 1, 3), dtype=np.int64)
+    pos = 0
+    m = 0
+    k = 0
+    status = 0
+    while pos + 9 <= n:
+        op = buf[pos]
+        length = _le(buf, pos + 1, 8)
+        if length < 0 or length > n - pos - 9:
+            status = 1
+            break
+        end = pos + 9 + length
+        if op == OP_MESSAGE:
+            if length < 22:
+                status = 2
+                break
+            msg[m, 0] = _le(buf, pos + 15, 8)
+            msg[m, 1] = _le(buf, pos + 9, 2)
+            msg[m, 2] = pos + 31
+            msg[m, 3] = end - pos - 31
+            m += 1
+        else:
+            other[k, 0] = op
+            other[k, 1] = pos + 9
+            other[k, 2] = end
+            k += 1
+        pos = end
+    return status, msg[:m].copy(), other[:k].copy()
 
 
 def _read_string(buf, pos: int) -> tuple[str, int]:
@@ -481,43 +535,49 @@ class McapScan:
                 self._problem('error', f'chunk at byte {seg.offset}: {len(data)} bytes '
                                        f'instead of {seg.usize}; its messages are skipped')
                 return None
-            if seg.crc and zlib.crc32(data) != seg.crc:
+            if seg.crc and not seg.verified and zlib.crc32(data) != seg.crc:
                 self._problem('error', f'chunk at byte {seg.offset}: CRC mismatch (corrupt '
                                        f'data); its messages are skipped')
                 return None
+            seg.verified = True   # the file is memory-mapped read-only: checked once
         return data
 
-    def _iter_chunk_records(self, data, partial=False):
-        pos = 0
-        n = len(data)
-        while pos + 9 <= n:
-            op, length = _REC.unpack_from(data, pos)
-            end = pos + 9 + length
-            if end > n:
-                if not partial:
-                    raise McapFormatError(f'record at {pos} runs past the end of its chunk')
-                return
-            yield op, pos, end
-            pos = end
-
     def _index_records(self, seg: Segment, data):
-        start = end = None
+        buf = np.frombuffer(data, dtype=np.uint8)
+        status, rows, other = _chunk_records(buf)
         try:
-            for op, pos, rend in self._iter_chunk_records(data, seg.kind == 'partial'):
-                if op == OP_MESSAGE:
-                    cid, _seq, log_time, _pub = _MSG_BODY.unpack_from(data, pos + 9)
-                    self._note(cid, log_time)
-                    seg.count += 1
-                    start = log_time if start is None else min(start, log_time)
-                    end = log_time if end is None else max(end, log_time)
-                elif op in (OP_SCHEMA, OP_CHANNEL):
-                    self._schema_or_channel(op, data, pos + 9, rend)
+            for op, start, rend in other:
+                if op in (OP_SCHEMA, OP_CHANNEL):
+                    self._schema_or_channel(int(op), data, int(start), int(rend))
         except (struct.error, McapFormatError, UnicodeDecodeError) as exc:
             self._problem('error', f'chunk at byte {seg.offset} is malformed ({exc}); '
                                    f'read up to the damage')
-        if seg.count:
-            seg.start, seg.end = start, end
+        if status and seg.kind != 'partial':
+            what = ('a record runs past the end of its chunk' if status == 1 else
+                    'a message record is shorter than its header')
+            self._problem('error', f'chunk at byte {seg.offset} is malformed ({what}); '
+                                   f'read up to the damage')
+        if len(rows):
+            self._note_many(rows[:, 1], rows[:, 0])
+            seg.count += len(rows)
+            seg.start, seg.end = int(rows[:, 0].min()), int(rows[:, 0].max())
             self.segments.append(seg)
+
+    def _note_many(self, channels, log_times):
+        """``_note`` for many messages at once (in record order)."""
+        for cid in np.unique(channels):
+            t = log_times[channels == cid]
+            cid = int(cid)
+            last = self._last.get(cid)
+            if last is not None:
+                t = np.concatenate(([last], t))
+            d = np.diff(t)
+            self.counts[cid] = self.counts.get(cid, 0) + len(t) - (last is not None)
+            if (d < 0).any():
+                self.out_of_order[cid] = self.out_of_order.get(cid, 0) + int((d < 0).sum())
+            if (d == 0).any():
+                self.duplicates[cid] = self.duplicates.get(cid, 0) + int((d == 0).sum())
+            self._last[cid] = int(t[-1])
 
     def _resync(self, pos, size) -> int:
         """Next offset where a valid chunk record starts (or the file end)."""
@@ -540,23 +600,31 @@ class McapScan:
     # -- messages
     def segment_messages(self, seg: Segment) -> list[tuple[int, int, bytes]]:
         """(log_time, channel_id, data) of one segment, sorted by log time (stable)."""
-        out = []
+        buf, lt, ch, off, ln = self.segment_index(seg)
+        raw = buf.tobytes() if seg.kind != 'loose' else self._mm
+        return [(t, c, raw[o:o + n]) for t, c, o, n in
+                zip(lt.tolist(), ch.tolist(), off.tolist(), ln.tolist())]
+
+    def segment_index(self, seg: Segment):
+        """The messages of one segment as arrays, without a Python object each.
+
+        Returns (buffer, log_time, channel, data_offset, data_length): ``buffer`` a uint8
+        array the offsets point into; the rows sorted by log time (stable); a damaged record
+        ends the segment there.
+        """
         if seg.kind == 'loose':
-            mm = self._mm
-            out = [(t, cid, mm[off:off + n]) for t, cid, off, n in seg.loose]
+            buf = np.frombuffer(self._mm, dtype=np.uint8)
+            rows = np.array([(t, cid, off, n) for t, cid, off, n in seg.loose],
+                            dtype=np.int64).reshape(-1, 4)
         else:
             data = self._load(seg)
             if data is None:
-                return []
-            try:
-                for op, pos, rend in self._iter_chunk_records(data, seg.kind == 'partial'):
-                    if op == OP_MESSAGE:
-                        cid, _seq, log_time, _pub = _MSG_BODY.unpack_from(data, pos + 9)
-                        out.append((log_time, cid, bytes(data[pos + 31:rend])))
-            except (struct.error, McapFormatError):
-                pass
-        out.sort(key=lambda x: x[0])
-        return out
+                return np.zeros(0, dtype=np.uint8), *(np.zeros(0, dtype=np.int64),) * 4
+            buf = np.frombuffer(data, dtype=np.uint8)
+            _status, rows, _other = _chunk_records(buf)
+        order = np.argsort(rows[:, 0], kind='stable')
+        rows = rows[order]
+        return buf, rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3]
 
     def messages(self):
         """All messages of the file in log-time order: (log_time, channel_id, data)."""

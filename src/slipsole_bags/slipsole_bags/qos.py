@@ -18,6 +18,15 @@ import copy
 
 import yaml
 
+# libyaml's parser when PyYAML has it (about 10x faster; metadata.yaml and the QoS profiles
+# of every topic are parsed when a bag is opened), else the pure-Python one: same results.
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
+
+def safe_load(text):
+    """yaml.safe_load with the fastest safe loader available."""
+    return yaml.load(text, Loader=_LOADER)
+
 # rmw enum integers (rmw/types.h) -> names (rmw_qos_*_policy_to_str)
 HISTORY = {0: 'system_default', 1: 'keep_last', 2: 'keep_all', 3: 'unknown'}
 RELIABILITY = {0: 'system_default', 1: 'reliable', 2: 'best_effort', 3: 'unknown',
@@ -93,7 +102,7 @@ def parse_profiles(value) -> list[dict]:
         return []
     if isinstance(value, str):
         try:
-            value = yaml.safe_load(value)
+            value = safe_load(value)
         except yaml.YAMLError as exc:
             raise QosError(f'offered_qos_profiles is not valid YAML: {exc}') from None
         if value is None:
@@ -221,7 +230,7 @@ def describe(p: dict) -> str:
 
 def parse_overrides(text: str) -> dict[str, dict]:
     """rosbag2's --qos-profile-overrides-path YAML: {topic: {policy: value, ...}}."""
-    data = yaml.safe_load(text) or {}
+    data = safe_load(text) or {}
     if not isinstance(data, dict):
         raise QosError('QoS overrides: expected a mapping of topic names to policies')
     out = {}

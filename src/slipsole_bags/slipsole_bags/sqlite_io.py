@@ -256,6 +256,19 @@ class Sqlite3Scan:
         except sqlite3.DatabaseError as exc:
             self._problem('error', f'reading stopped: {exc}')
 
+    def topic_messages(self, tid: int) -> tuple[list, list]:
+        """(timestamps, data) of one topic, in the order ``messages`` yields them."""
+        if self._salvaged is not None:
+            rows = [(ts, data) for ts, _rowid, t, data in self._salvaged if t == tid]
+        else:
+            try:
+                rows = self._db.execute('SELECT timestamp, data FROM messages WHERE topic_id = ? '
+                                        'ORDER BY timestamp, id', (tid,)).fetchall()
+            except sqlite3.DatabaseError as exc:
+                self._problem('error', f'reading stopped: {exc}')
+                rows = []
+        return [r[0] for r in rows], [bytes(r[1]) for r in rows]
+
     # -- salvage
     def _carve(self, path):
         with open(path, 'rb') as f:

@@ -12,6 +12,7 @@ and if it does not fit the data, the installed one is used and the mismatch repo
 """
 from __future__ import annotations
 
+import functools
 import os
 from pathlib import Path, PurePosixPath
 
@@ -62,8 +63,16 @@ def slipsole_typesdict() -> dict:
 
 
 def parse_definition(typename: str, encoding: str, text: str) -> dict:
-    """A stored definition (ros2msg with ``MSG:`` sections, or ros2idl) -> rosbags typesdict."""
-    typename = normalize_type(typename)
+    """A stored definition (ros2msg with ``MSG:`` sections, or ros2idl) -> rosbags typesdict.
+
+    Parsed once per process for each distinct (type, encoding, text): opening many bags of
+    the same graph (sweeps, the benches) does not parse the same definitions again.
+    """
+    return dict(_parse_definition(normalize_type(typename), encoding, text))
+
+
+@functools.lru_cache(maxsize=512)
+def _parse_definition(typename: str, encoding: str, text: str) -> dict:
     encoding = (encoding or 'ros2msg').lower()
     if encoding in ('ros2idl', 'idl', 'omgidl'):
         types = {}

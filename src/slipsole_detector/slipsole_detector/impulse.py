@@ -667,6 +667,7 @@ class FrictionImpulseMonitor:
         self._tv, self._v = [], []
         self._acts = []
         self._cache = {}
+        self._arrays = {}   # id(list) -> (length, first item, arrays) for _slice
         self._counts = {'wrench': 0, 'velocity': 0, 'actuation': 0}
         self._rejected = {
             'nan_wrench': 0, 'out_of_order_wrench': 0,
@@ -727,6 +728,37 @@ class FrictionImpulseMonitor:
             self._cache.pop(len(self._acts) - 2, None)  # its window may have shrunk
         return True
 
+    def _add_batch(self, stream, stamps, columns, times, lists):
+        t = np.asarray(stamps, dtype=float).reshape(-1)
+        cols = [np.asarray(c, dtype=float).reshape(-1) for c in columns]
+        finite = np.isfinite(t)
+        for c in cols:
+            finite &= np.isfinite(c)
+        self._rejected[f'nan_{stream}'] += int((~finite).sum())
+        tf = t[finite]
+        # a sample is kept if after every kept sample before it: with the running maximum of
+        # the finite stamps (a rejected stamp never exceeds it) that is one vector operation
+        prev = np.maximum.accumulate(np.concatenate(([times[-1] if times else -np.inf], tf)))
+        keep = tf > prev[:-1]
+        self._rejected[f'out_of_order_{stream}'] += int((~keep).sum())
+        times.extend(tf[keep].tolist())
+        for lst, c in zip(lists, cols):
+            lst.extend(c[finite][keep].tolist())
+        self._counts[stream] += int(keep.sum())
+        return int(keep.sum())
+
+    def add_wrench_batch(self, stamps, f_normal, f_horizontal):
+        """``add_wrench`` for whole arrays (the same checks and counts); the number kept.
+
+        For offline evaluation: the history is not pruned (the whole bag is in memory).
+        """
+        return self._add_batch('wrench', stamps, (f_normal, f_horizontal), self._tw,
+                               (self._fn, self._fh))
+
+    def add_velocity_batch(self, stamps, v):
+        """``add_velocity`` for whole arrays (the same checks and counts); the number kept."""
+        return self._add_batch('velocity', stamps, (v,), self._tv, (self._v,))
+
     # ------------------------------------------------------------- counters
     @property
     def rejected(self):
@@ -772,11 +804,18 @@ class FrictionImpulseMonitor:
             hi = min(hi, self._acts[k + 1])
         return ta - self.pre_window, hi
 
-    @staticmethod
-    def _slice(times, columns, lo, hi):
-        t = np.asarray(times, dtype=float)
+    def _slice(self, times, columns, lo, hi):
+        """Samples with lo <= t < hi. The lists are turned into arrays once per change of
+        their length (not once per report: a long bag has many actuations)."""
+        key = id(times)
+        cached = self._arrays.get(key)
+        if cached is None or cached[0] != len(times) or cached[1] != times[:1]:
+            cached = (len(times), times[:1], np.asarray(times, dtype=float),
+                      tuple(np.asarray(c, dtype=float) for c in columns))
+            self._arrays[key] = cached
+        t, cols = cached[2], cached[3]
         i, j = np.searchsorted(t, lo, side='left'), np.searchsorted(t, hi, side='left')
-        return (t[i:j],) + tuple(np.asarray(c, dtype=float)[i:j] for c in columns)
+        return (t[i:j],) + tuple(c[i:j] for c in cols)
 
     def report(self, k=-1):
         """ImpulseReport for actuation k (default the latest); None if none was marked."""
