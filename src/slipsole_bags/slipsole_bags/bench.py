@@ -89,6 +89,49 @@ def write_bench_bag(path, seconds: float, rate_hz: float = 1000.0, reliable: boo
     return n
 
 
+def tile_bag(src, dst, seconds: float = 60.0, gap_s: float = 0.1) -> dict:
+    """A long bag made of a recorded one repeated back to back (for the evaluation bench).
+
+    Every message of every topic of ``src`` whose type starts with a std_msgs/Header stamped
+    on the sensors' clock is copied (the sensor streams, the graph's outputs, truth; not
+    /clock, /parameter_events or what is stamped on the wall clock); repetition k is shifted by k times (the header-stamp span + ``gap_s``)
+    in its header stamp, and its log time is set to that stamp (a recording made as the data
+    was sampled). Topics keep their types, stored definitions and QoS. Returns the
+    repetitions, messages and seconds of header time written.
+    """
+    with BagReader(src) as r:
+        topics = [t for t in r.select() if r.registry.first_field_is_header(t.type)]
+        names = {t.name for t in topics}
+        msgs = [(header_stamp_ns(m.data), m.topic, m.data) for m in r.messages()
+                if m.topic in names]
+    if not msgs:
+        raise ValueError(f'{src}: no message with a header to tile')
+    # keep the topics stamped on the sensors' clock (sim time in a simulated bag): those
+    # whose stamps all lie within a second of the busiest topic's span
+    by_topic: dict[str, list] = {}
+    for st, topic, _d in msgs:
+        by_topic.setdefault(topic, []).append(st)
+    ref = max(by_topic.values(), key=len)
+    lo, hi = min(ref) - 1_000_000_000, max(ref) + 1_000_000_000
+    keep = {n for n, st in by_topic.items() if lo <= min(st) and max(st) <= hi}
+    topics = [t for t in topics if t.name in keep]
+    msgs = [m for m in msgs if m[1] in keep]
+    msgs.sort(key=lambda m: m[0])
+    t0, t1 = msgs[0][0], msgs[-1][0]
+    period = (t1 - t0) + int(gap_s * 1e9)
+    reps = max(1, int(round(seconds * 1e9 / period)))
+    with BagWriter(dst, 'mcap') as w:
+        ids = {t.name: w.add_topic(t.name, t.type, msgdef=t.msgdef,
+                                   msgdef_encoding=t.msgdef_encoding or 'ros2msg',
+                                   type_hash=t.type_hash, qos=t.qos) for t in topics}
+        for k in range(reps):
+            shift = k * period
+            for st, topic, data in msgs:
+                w.write(ids[topic], T0 + st + shift, _with_stamp(data, st + shift))
+    return {'repetitions': reps, 'messages': reps * len(msgs),
+            'seconds': (reps * period - int(gap_s * 1e9)) * 1e-9}
+
+
 def _wait(proc, timeout):
     """Wait for a child; returns (returncode, cpu seconds) from its rusage."""
     deadline = time.monotonic() + timeout

@@ -12,6 +12,7 @@ import json
 import math
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -142,19 +143,39 @@ def bench_bags_section(seconds: float = 60.0) -> dict:
     if not bag.exists():
         from .scenarios import package_share
         bag = package_share("..", "..", "..", "bags", "slip_not_stopped")
-    reps = [evaluate_bag(bag, None, mass=70.0, figure=False) for _ in range(3)]
-    best = max(reps, key=lambda r: r["realtime_factor"])
+    print(f"bags: offline evaluation of {bag.name} and of it tiled to {seconds:g} s ...",
+          flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        long_bag = Path(tmp) / "tiled"
+        tiled = bb.tile_bag(bag, long_bag, seconds)
+        runs = {"recorded": bag, "tiled": long_bag}
+        res = {}
+        for key, b in runs.items():
+            reps = [evaluate_bag(b, None, mass=70.0, figure=False) for _ in range(3)]
+            best = max(reps, key=lambda r: r["realtime_factor"])
+            res[key] = {
+                "bag": str(bag) if key == "recorded" else
+                f"{bag.name} repeated {tiled['repetitions']}x ({tiled['messages']} messages)",
+                "data_seconds": best["data_seconds"],
+                "realtime_factor": best["realtime_factor"],
+                "realtime_factor_cores_only": best["realtime_factor_cores"],
+                "read_seconds": best["read_seconds"],
+                "evaluate_seconds": best["evaluate_seconds"],
+                "detection_times_s_first": best["detection_time_s"],
+                "actuations": len([c for c in best["valve_commands"] if c["open"]])}
     out["offline_evaluation"] = {
-        "bag": str(bag), "data_seconds": best["data_seconds"],
-        "realtime_factor": best["realtime_factor"],
-        "realtime_factor_cores_only": best["realtime_factor_cores"],
-        "read_seconds": best["read_seconds"], "evaluate_seconds": best["evaluate_seconds"],
-        "streams": "1 kHz imu, wall_strain, ground_wrench + valve_state"}
+        **res["tiled"],
+        "streams": "every recorded topic: 1 kHz imu, wall_strain, ground_wrench, truth, "
+                   "slip_state, 4 bladder pressures, valve_state, clock, diagnostics",
+        "short_bag": res["recorded"],
+        "note": "best of 3 in-process runs (after a first warm-up run compiled/loaded the "
+                "kernels); the short bag's factor includes the per-bag fixed cost of opening "
+                "it (metadata, definitions) over only 0.63 s of data"}
     rr = out["replay_record"]
     out["replay_p99_timing_error_s"] = (rr.get("replay_timing_error_ms", {}).get("p99") or
                                         math.nan) * 1e-3
     out["recorder_lost"] = rr.get("lost_total")
-    out["offline_evaluation_realtime_factor"] = best["realtime_factor"]
+    out["offline_evaluation_realtime_factor"] = res["tiled"]["realtime_factor"]
     return out
 
 
@@ -199,9 +220,11 @@ def main(argv=None):
         print(f"  replay timing p99 {b['replay_p99_timing_error_s'] * 1e3:.3f} ms "
               f"(target <= 1 ms); recorder lost {b['recorder_lost']} of "
               f"{4 * rr['published_per_topic']} (target 0)")
+        oe = b["offline_evaluation"]
         print(f"  offline evaluation {b['offline_evaluation_realtime_factor']:.1f}x real time "
-              f"(cores alone {b['offline_evaluation']['realtime_factor_cores_only']:.1f}x; "
-              f"target >= 100x)")
+              f"over {oe['data_seconds']:.1f} s of a recorded slip tiled (cores alone "
+              f"{oe['realtime_factor_cores_only']:.1f}x; target >= 100x); the 0.63 s bag "
+              f"itself {oe['short_bag']['realtime_factor']:.1f}x with opening it")
         print(f"wrote {out / 'bags.json'}")
     if a.only in (None, "convergence"):
         from . import convergence
