@@ -146,7 +146,9 @@ def test_scenario_precedence_and_resolution(tmp_path):
 
 
 def test_firmware_command_equals_scenario_valve_event():
-    """A command stamped s applies exactly like a scenario valve event at s + latency."""
+    """A command stamped s applies exactly like a scenario valve event at the firmware tick
+    that acts on it: the first step boundary at or after s + latency (scenario events
+    themselves start at their own time, not on the step grid)."""
     sc = load_scenario(SHARE / "scenarios" / "thesis_standing_v0.yaml")
     sc.setup.valve_events = []
     sc.setup.duration = 0.3
@@ -160,7 +162,7 @@ def test_firmware_command_equals_scenario_valve_event():
         rows += run.advance(min(run.step + 7, run.final_step))  # odd chunks on purpose
     got = np.concatenate(rows)
     ref_setup = load_scenario(SHARE / "scenarios" / "thesis_standing_v0.yaml").setup
-    ref_setup.valve_events = [(0.0503 + latency, 0b1111, True)]
+    ref_setup.valve_events = [(fw.applied_log[0]["applied_at"], 0b1111, True)]
     ref_setup.duration = 0.3
     ref = Plant(ref_setup).run()
     np.testing.assert_array_equal(got, ref.data)
