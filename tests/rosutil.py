@@ -105,11 +105,18 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.inbox: dict[str, list] = {}
+        self.subs: dict = {}
 
     def collect(self, msg_type, topic, qos=10):
         box = self.inbox.setdefault(topic, [])
-        self.node.create_subscription(msg_type, topic, box.append, qos)
+        self.subs[topic] = self.node.create_subscription(msg_type, topic, box.append, qos)
         return box
+
+    def wait_matched(self, *topics, timeout=30.0):
+        """Wait until each collecting subscription is matched with a publisher: a one-shot
+        run started after this is seen from its first message (discovery is not instant)."""
+        return self.wait(lambda: all(self.subs[t].get_publisher_count() >= 1 for t in topics),
+                         timeout, f"the probe matched on {', '.join(topics)}")
 
     def spin(self, seconds=0.01):
         end = time.monotonic() + seconds

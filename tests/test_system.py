@@ -77,6 +77,7 @@ def test_normal_step_does_not_actuate(tmp_path, ros_domain):
         states = probe.collect(SlipState, "slip_state", reliable(50))
         for n in nodes:
             n.start()
+        probe.wait_matched("slip_state")  # a one-shot run: see it from the first state
         plant.start()
         try:
             probe.wait(lambda: plant.proc.poll() is not None, 120.0, "the step to finish")
@@ -203,9 +204,11 @@ def test_two_soles_side_by_side_under_namespaces(tmp_path, ros_domain):
         runs[side] = (nodes[:1], plant)  # detector + plant per side is enough here
     with Probe() as probe:
         got = {s: probe.collect(SlipState, f"/{s}/slip_state", reliable(50)) for s in runs}
-        for nodes, plant in runs.values():
+        for nodes, _plant in runs.values():
             for n in nodes:
                 n.start()
+        probe.wait_matched(*(f"/{s}/slip_state" for s in runs))  # one-shot runs
+        for _nodes, plant in runs.values():
             plant.start()
         try:
             for side, (nodes, plant) in runs.items():
