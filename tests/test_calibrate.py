@@ -249,5 +249,7 @@ def test_bench_returns_the_confusion_matrix(tmp_path):
                                 "none": {"no_discrepancy": 1}}
     assert res["identification"]["rate"] == 1.0 and res["false_positive"]["rate"] == 0.0
     assert res["parameter_error"]["sensor_delay.delay"]["max"] < 0.05
+    hw = res["holdout_within_10pct"]   # the explained run, against its measurement floor
+    assert hw["runs"] == 1 and hw["within"] == 1 and 0.9 < hw["ratio_max"] <= 1.1
     assert json.loads((tmp_path / "calibrate.json").read_text())["runs"][0]["case"] == \
         "sensor_delay"

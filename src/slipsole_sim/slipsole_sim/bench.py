@@ -249,7 +249,9 @@ def main(argv=None):
         print(f"  named right {i['named_right']}/{i['runs_gap_ge_2_noise']} (gap >= 2 noise); "
               f"false positives {f['named_something']}/{f['runs']}; outside unexplained "
               f"{u['unexplained']}/{u['runs']}; parameters within 5 % {pw['within']}/{pw['runs']}; "
-              f"held-out within 10 % of the floor {hw['within']}/{hw['runs']}")
+              f"held-out within 10 % of the noise floor {hw['within']}/{hw['runs']} "
+              f"({c['holdout_within_10pct_white_noise']['within']} against the white noise "
+              f"alone, no allowance for the DAQ's jitter)")
         print(f"  seconds per run median {sp['median']:.1f}, worst {sp['max']:.1f} (target <= 60); "
               f"total {c['seconds_total']:.0f} s")
         print(f"wrote {out / 'calibrate.json'}")

@@ -341,6 +341,7 @@ class RunModel:
         self.num_err = {n: np.zeros(len(self.meas[n])) for n in self.names}
         self.floor = {n: np.full(len(self.meas[n]), self.sigma[n]) for n in self.names}
         self.last_floor = dict(self.floor)
+        self.last_meas_floor = dict(self.sigma)
         self.bias_mask = {}
         self.fit_dt = self.setup.params.integrator.dt
         self._cache_key = None
@@ -412,6 +413,10 @@ class RunModel:
             fl = np.sqrt(self.floor[n] ** 2 + _abrupt(y, self.sigma[n]) ** 2
                          + (tau * slope) ** 2)
             self.last_floor[n] = fl
+            # what a perfect model would leave: the sensor noise and the DAQ's sample-time
+            # jitter on the slope (no allowance for the model's own numerics)
+            self.last_meas_floor[n] = float(np.sqrt(self.sigma[n] ** 2
+                                                    + np.mean((self.jitter * slope) ** 2)))
             out[n] = ((r - b) / fl, b)
         return out
 
@@ -610,7 +615,10 @@ class Problem:
                      "n_fit": int(f.sum()), "n_hold": int(h.sum()),
                      "ratio": _rms(z[f]), "holdout_ratio": _rms(z[h]), "bias": b,
                      "ratio_trim": _rms_trim(z[f]), "holdout_ratio_trim": _rms_trim(z[h]),
-                     "rms_all": _rms(z * fl), "ratio_all": _rms(z)}
+                     "rms_all": _rms(z * fl), "ratio_all": _rms(z),
+                     "measurement_floor": m.last_meas_floor[n],
+                     "ratio_measurement_floor": _rms(z * fl) / m.last_meas_floor[n]
+                     if m.last_meas_floor[n] > 0 else math.inf}
                 if phases is not None:
                     lab = phases[mi][n]
                     d["phases"] = {}
@@ -1115,6 +1123,10 @@ def calibrate(runs: list, holdout: list | None = None, opts: Options | None = No
         report["holdout_ratio_before"] = {n: d["ratio_all"] for n, d in hb[0].items()}
         report["holdout_ratio_after"] = {n: d["ratio_all"] for n, d in ha[0].items()}
         report["holdout_noise_floor"] = {n: hmodels[0].sigma[n] for n in hmodels[0].names}
+        report["holdout_measurement_floor"] = {n: d["measurement_floor"]
+                                               for n, d in ha[0].items()}
+        report["holdout_ratio_measurement_floor"] = {n: d["ratio_measurement_floor"]
+                                                     for n, d in ha[0].items()}
         report["holdout_source"] = "held-out run " + holdout[0].source
         report["holdout_phases"] = _phase_table(hb[0], ha[0])
     else:
@@ -1340,8 +1352,28 @@ def _explains(st, opts) -> bool:
     return True
 
 
+HOLDOUT_REFINE = 4  # the held-out runs are simulated with 1/4 of the fitting step
+
+
+def _refine(m, factor: int):
+    """Simulate this run's model with 1/factor of its step from now on (once)."""
+    if getattr(m, "_refined", 1) >= factor:
+        return
+    p = m.setup.params.integrator
+    p.dt = p.dt / factor
+    p.record_interval = p.dt
+    m._cache_key = None
+    m._refined = factor
+
+
 def _holdout_eval(hmodels, spec: Spec, u: np.ndarray, opts) -> list:
-    """The held-out runs with the fitted effects; only their own offset and biases refitted."""
+    """The held-out runs with the fitted effects; only their own offset and biases refitted.
+
+    The held-out runs are simulated with a quarter of the fitting step: the fit may use the
+    step whose numerical error the floor allows for, but the verdict on a run the fit never
+    saw should not be limited by the integrator (contact onsets, stick/slip events)."""
+    for m in hmodels:
+        _refine(m, HOLDOUT_REFINE)
     prob = Problem(hmodels, opts)
     prob.correlation_factor = 1.0
 

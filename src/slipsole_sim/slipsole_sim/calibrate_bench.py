@@ -14,7 +14,9 @@ when ``make bench`` writes it):
 - ``outside_unexplained``: the share of out-of-catalogue runs called "unexplained";
 - ``parameter_error``: relative error of each fitted parameter (median, max) per effect;
 - ``holdout_within_10pct``: the share of explained runs whose held-out RMS is within 10 %
-  of the (noise + model) floor on every channel;
+  of the measurement's noise floor (sensor noise and the declared sample-time jitter times
+  the slope) on every channel, the held-out run simulated with a quarter of the fitting
+  step; ``holdout_within_10pct_white_noise`` the same against the white noise alone;
 - ``seconds``: per-run wall time (median, max) and the whole benchmark.
 """
 from __future__ import annotations
@@ -115,6 +117,8 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
                         (rep["holdout_rms_after"][c] / hf[c] for c in rep["holdout_rms_after"]
                          if hf.get(c)), default=None)
                     row["holdout_ratio_floor"] = rep.get("holdout_ratio_after_max")
+                    hm = rep.get("holdout_ratio_measurement_floor") or {}
+                    row["holdout_ratio_measurement"] = max(hm.values()) if hm else None
                 rows.append(row)
                 if progress:
                     print(f"calibrate bench [{k}/{total}] {label:22s} {row['rig']:18s} noise "
@@ -171,16 +175,27 @@ def summarize(rows: list) -> dict:
                             for p, v in perr.items()},
         "parameters_within_5pct": {"runs": len(within5), "within": int(sum(within5)),
                                    "rate": sum(within5) / len(within5) if within5 else None},
-        "holdout_within_10pct": {
-            "runs": len(expl),
-            "within": sum(r["holdout_ratio"] <= 1.1 for r in expl),
-            "rate": (sum(r["holdout_ratio"] <= 1.1 for r in expl) / len(expl)) if expl else None,
-            "ratio_median": statistics.median(r["holdout_ratio"] for r in expl) if expl else None,
-            "ratio_max": max(r["holdout_ratio"] for r in expl) if expl else None,
-            "note": "held-out run RMS after / its sensor noise floor, worst channel"},
+        "holdout_within_10pct": _within(expl, "holdout_ratio_measurement",
+                                        "held-out run RMS after / its measurement noise floor "
+                                        "(sensor noise and the DAQ's declared sample-time "
+                                        "jitter x the slope), worst channel"),
+        "holdout_within_10pct_white_noise": _within(expl, "holdout_ratio",
+                                                    "the same against the sensor's white noise "
+                                                    "alone (no allowance for jitter)"),
         "seconds_per_run": {"median": statistics.median(times) if times else None,
                             "max": max(times) if times else None},
     }
+
+
+def _within(rows, key, note):
+    rs = [r for r in rows if r.get(key) is not None]
+    return {"runs": len(rs), "within": sum(r[key] <= 1.1 for r in rs),
+            "rate": sum(r[key] <= 1.1 for r in rs) / len(rs) if rs else None,
+            "ratio_median": statistics.median(r[key] for r in rs) if rs else None,
+            "ratio_max": max(r[key] for r in rs) if rs else None,
+            "misses": [f"{r['case']} {r['rig']} noise x{r['noise_scale']:g} seed {r['seed']}: "
+                       f"{r[key]:.3f}" for r in rs if r[key] > 1.1],
+            "note": note}
 
 
 def main(argv=None) -> int:
