@@ -44,7 +44,7 @@ class _Leaf:
     kind: str               # 'num' | 'str' | 'strs'
     offset: int = 0
     base: str = ''
-    count: int = 0          # elements (0: a scalar)
+    count: int = 0          # elements (0: a scalar, -1: an empty sequence, an (n, 0) column)
     value: object = None    # str / list of str
 
 
@@ -122,8 +122,7 @@ class _Walker:
                 return pos
             if sub_kind == _BASE:
                 if n == 0 and kind == _SEQUENCE:
-                    self.leaves.append(_Leaf(path, 'num', pos, sub[1][0], 0))
-                    self.leaves[-1].count = -1   # an empty sequence: (n, 0) column
+                    self.leaves.append(_Leaf(path, 'num', pos, sub[1][0], -1))
                     return pos
                 return self._numbers(sub[1][0], pos, path, n)
             for i in range(n):

@@ -124,9 +124,9 @@ def evaluate_streams(streams: dict, detector: DetectorConfig | None = None,
     ok_i, wrong_i = _frame_ok(imu, dcfg.imu_frame) if len(imu) else (np.zeros(0, bool), {})
     ok_s, wrong_s = _frame_ok(ws, dcfg.strain_frame) if len(ws) else (np.zeros(0, bool), {})
     for f, n in wrong_i.items():
-        det._count(f"imu frame {f!r}, expected {dcfg.imu_frame!r}", n)
+        det.count_wrong_frame("imu", f, n)
     for f, n in wrong_s.items():
-        det._count(f"strain frame {f!r}, expected {dcfg.strain_frame!r}", n)
+        det.count_wrong_frame("strain", f, n)
     refused["detector"] += sum(wrong_i.values()) + sum(wrong_s.values())
     if len(imu):
         ti = imu.stamp()[ok_i]

@@ -33,7 +33,6 @@ two give bit-identical estimates.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -390,6 +389,14 @@ class SlipDetector:
         self.rejected[reason] = self.rejected.get(reason, 0) + n
         self.last_rejection = reason
 
+    def count_wrong_frame(self, stream: str, frame_id: str, n: int = 1) -> str:
+        """Count n samples of ``stream`` ('imu' or 'strain') refused for their frame id; the
+        reason (for batch callers that drop such samples before ``run``)."""
+        expected = self.cfg.imu_frame if stream == "imu" else self.cfg.strain_frame
+        reason = f"{stream} frame {frame_id!r}, expected {expected!r}"
+        self._count(reason, n)
+        return reason
+
     def _reject(self, reason: str):
         self._count(reason)
         raise InputError(reason)
@@ -397,7 +404,7 @@ class SlipDetector:
     def on_strain(self, stamp: float, axial_strains, frame_id: str | None = None) -> None:
         """Wall strain gauges (mean of the axial gauges) -> load estimate."""
         if frame_id is not None and frame_id != self.cfg.strain_frame:
-            self._reject(f"strain frame {frame_id!r}, expected {self.cfg.strain_frame!r}")
+            raise InputError(self.count_wrong_frame("strain", frame_id))
         vals = np.ascontiguousarray(axial_strains, dtype=np.float64).reshape(-1)
         try:
             stamp = float(stamp)
@@ -411,7 +418,7 @@ class SlipDetector:
                frame_id: str | None = None) -> SlipEstimate:
         """One IMU sample (specific force m/s^2, angular rate rad/s, optional pitch rad)."""
         if frame_id is not None and frame_id != self.cfg.imu_frame:
-            self._reject(f"imu frame {frame_id!r}, expected {self.cfg.imu_frame!r}")
+            raise InputError(self.count_wrong_frame("imu", frame_id))
         try:
             ax, ay, az = (float(x) for x in accel)
             wx, wy, wz = (float(x) for x in gyro)
@@ -466,17 +473,9 @@ class SlipDetector:
         res["strain_accepted"] = sc == OK
         return res
 
-    @property
-    def _stance(self) -> bool:
-        return bool(self._s[_S_STANCE])
-
-    @property
-    def _slipping(self) -> bool:
-        return bool(self._s[_S_SLIP])
-
     def health(self) -> dict:
         return {"rejected": dict(self.rejected), "last_rejection": self.last_rejection,
-                "in_stance": self._stance, "slipping": self._slipping}
+                "in_stance": bool(self._s[_S_STANCE]), "slipping": bool(self._s[_S_SLIP])}
 
 
 def run_batch(detector: SlipDetector, imu_t, accel, gyro, pitch, strain_t, strain_axial):
