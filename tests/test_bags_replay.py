@@ -5,6 +5,7 @@ import threading
 import time
 
 import pytest
+from scipy.stats import theilslopes
 from bagutil import FIXTURES, T0, TOPICS, write_bag
 from rclpy.qos import QoSProfile
 from rosutil import NodeProcess, Probe
@@ -208,20 +209,23 @@ def test_round_trip_record_then_replay(ros_domain, tmp_path):
             assert rp.stop() == 0, rp.log()
     assert [m for _t, m in got_imu] == [imu(i) for i in range(n)]
     assert [m for _t, m in got_ws] == [wall_strain(i) for i in range(n)]
-    # timing: arrival times follow the recorded stamps. Offsets are taken from the median of
-    # (arrival - stamp), so that one late message does not shift all. The arrivals are seen
-    # by this test process, which a shared 2-core machine may hold off for 100+ ms at a time:
-    # the tail bound only rules out a burst (all at once would put the tail near the 1 s of
-    # the recording), the publisher's own timing error is checked from its stats below.
+    # timing: arrival times follow the recorded stamps. What the receiver sees is the player's
+    # timing plus this test process's own scheduling, which a shared 2-core CI machine may
+    # hold off by milliseconds (a 1.48 ms median was seen there). So the receiver-side checks
+    # rule out the failures a player can have (a burst, a wrong rate, a lost gap), with bounds
+    # far from both them and the scheduler: a burst or a 2x rate puts the median deviation near
+    # 250 ms and the fitted slope at 0 or 0.5. The player's own timing error, measured in its
+    # process against its clock, is checked tightly from its stats below.
     for name, box in (('/imu', got_imu), ('/wall_strain', got_ws)):
-        stamps = recorded[name]
-        lag = [t - s / 1e9 for (t, _m), s in zip(box, stamps)]
+        stamps = [s / 1e9 for s in recorded[name]]
+        arrivals = [t for t, _m in box]
+        lag = [t - s for t, s in zip(arrivals, stamps)]
         mid = statistics.median(lag)
         dev = sorted(abs(x - mid) for x in lag)
-        assert dev[len(dev) // 2] < 0.001, (name, dev[len(dev) // 2])
+        assert dev[len(dev) // 2] < 0.02, (name, dev[len(dev) // 2])
         assert dev[int(0.9 * len(dev))] < 0.3, (name, dev[int(0.9 * len(dev))])
-        span = box[-1][0] - box[0][0]
-        assert span > 0.9 * (stamps[-1] - stamps[0]) / 1e9, (name, span)
+        slope = theilslopes(arrivals, stamps)[0]   # robust to a held-off stretch
+        assert abs(slope - 1.0) < 0.05, (name, slope)
     stats = json.loads((tmp_path / 'stats.json').read_text())
     assert stats['published'] == 2 * n
     assert stats['timing_error_ms']['p50'] < 1.0
