@@ -111,6 +111,52 @@ def test_noise_floor_of_white_noise_on_a_signal():
     assert est == pytest.approx(0.5, rel=0.08)
 
 
+def _bounces(t):
+    """A drop test's plate force: half-sine impacts of 2 kN and less, flights between, and a
+    20 Hz support ringing on the last contact (few quiet windows, most of them signal)."""
+    f = np.zeros_like(t)
+    for t0, width, peak in ((0.09, 0.08, 2000.0), (0.28, 0.12, 1500.0), (0.44, 0.12, 1100.0)):
+        on = (t >= t0) & (t < t0 + width)
+        f[on] = peak * np.sin(np.pi * (t[on] - t0) / width)
+    late = t >= 0.6
+    f[late] = 500.0 + 400.0 * np.exp(-3.0 * (t[late] - 0.6)) * np.sin(2 * np.pi * 20 * (t[late] - 0.6))
+    return f
+
+
+def test_noise_floor_on_a_drop_test_with_few_quiet_windows():
+    """The 0.25 N noise of a bouncing, ringing plate force: the estimate is not pulled up by
+    the many windows of signal (the previous estimator read 0.30-0.34 N here)."""
+    t = np.arange(800) / 1000.0
+    est = [cal.noise_floor(_bounces(t) + np.random.default_rng(s).normal(0, 0.25, t.size))
+           for s in range(10)]
+    assert np.mean(est) == pytest.approx(0.25, rel=0.05)
+    assert max(est) < 0.25 * 1.15 and min(est) > 0.25 * 0.85
+
+
+def test_noise_floor_of_filtered_noise():
+    """Noise through a 2nd-order Butterworth at 100 Hz of 1 kHz (most of its power below the
+    detrend's pass band) on a curved signal: the lag model brings it back to within 10 %."""
+    from scipy import signal as sps
+    sos = sps.butter(2, 100, fs=1000, output="sos")
+    gain = math.sqrt(np.sum(sps.sosfilt(sos, np.r_[1.0, np.zeros(3000)]) ** 2))
+    t = np.arange(1500) / 1000.0
+    curve = 300 * np.clip(1 - (t - 0.5) / 0.6, 0, 1) ** 2 + 20 * np.sin(2 * np.pi * 3 * t)
+    est = []
+    for s in range(10):
+        e = sps.sosfilt(sos, np.random.default_rng(s).normal(0, 1, t.size + 300))[300:] / gain
+        est.append(cal.noise_floor(curve + e))
+    assert np.mean(est) == pytest.approx(1.0, rel=0.1)
+
+
+def test_noise_floor_leaves_out_constant_windows():
+    """A dead band (exactly constant samples) is not a noise-free sensor: the floor comes from
+    the windows that do vary; an all-constant channel has none (0)."""
+    rng = np.random.default_rng(4)
+    v = np.r_[np.zeros(600), rng.normal(0, 0.3, 600)]
+    assert cal.noise_floor(v) == pytest.approx(0.3, rel=0.1)
+    assert cal.noise_floor(np.full(500, 2.0)) == 0.0
+
+
 # ---------------------------------------------------------------- measured-run I/O
 @pytest.fixture(scope="module")
 def delay_run():

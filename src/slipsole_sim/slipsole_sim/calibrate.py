@@ -45,7 +45,7 @@ from .measured import MeasuredRun, MeasuredRunError, read_run
 from .params import ParameterError, SoleParams, load_sole_params, ros_params_yaml
 from .plant import Plant
 from .scenarios import default_sole, update_dataclass
-from .sensors import SENSOR_NAMES, sample_all, sensor_suite_from_dict
+from .sensors import SENSOR_NAMES, last_sample_index, sample_all, sensor_suite_from_dict
 
 PHASES = ("static_load", "valve_opening", "deflation", "free_fall", "impact",
           "post_impact_sliding", "stick_slip", "sliding", "quasi_static_loading", "other")
@@ -103,86 +103,84 @@ def _log(opts, msg):
 
 
 # ---------------------------------------------------------------------------- noise floor
-def noise_floor(values: np.ndarray, window: int = 32, max_lag: int = 12, degree: int = 3,
-                truncate: float = 0.995) -> float:
+def noise_floor(values: np.ndarray, window: int = 32, max_lag: int = 6, degree: int = 5,
+                truncate: float = 0.995, stride: int | None = 16, rounds: int = 4) -> float:
     """Noise std of a channel from its own samples (no model): robust to the signal.
 
-    The samples are cut into windows of ``window``; a cubic is fitted and removed in each
-    (signals that change smoothly vanish; edges, impacts and curvature only raise a minority
-    of windows). The detrended sum of squares of a window of noise with autocorrelation R is
-    a weighted chi^2: sigma^2 sum(lambda_i chi^2_1), lambda the eigenvalues of Q R Q (Q the
-    detrend projector), approximated (Satterthwaite) by a scaled chi^2 of nu = (sum
-    lambda)^2 / sum lambda^2 degrees of freedom. R is estimated from the quietest half of the
-    windows (lags whose correlation is significant, refined so that the detrending's own bias
-    on the lags is undone); white noise gives R = I. sigma^2 then comes from the windows
-    consistent with noise alone: a start from the 30 % quantile, then the mean of the
-    windows below the 99.5 % point of that chi^2, corrected for the truncation.
+    The samples are cut into windows of ``window`` (overlapping by ``window - stride``); a
+    quintic is fitted and removed in each (smooth signals vanish, including a ringing of a
+    few cycles per window; edges, impacts and kinks raise a minority of windows). For noise
+    of std sigma and autocorrelation rho_k, the detrended window's lag-k sums have the
+    expectation sum_j s_j trace(Q S_j Q, k) (Q the detrend projector, S_j the lag-j shift
+    pair, s_0 = sigma^2, s_j = sigma^2 rho_j): a linear system, solved by least squares over
+    the lags whose correlation is significant (4.5 standard errors), in the windows taken for
+    noise. Those windows: the detrended sum of squares of a window of noise is a weighted
+    chi^2, approximated (Satterthwaite) by a scaled chi^2 of nu = (sum lambda)^2 / sum
+    lambda^2 degrees of freedom (lambda the eigenvalues of Q R Q); sigma^2 is the lowest fixed
+    point of "the mean of the windows below the 99.5 % point, corrected for the truncation",
+    approached from below (a start at the 10 % quantile), so that a run with few quiet windows
+    (a drop test, a rig that rings) is not pulled up by its many windows of signal. Windows
+    that are exactly constant (a dead band, a held value) are not noise and are left out.
     """
     v = np.asarray(values, dtype=float)
     if len(v) < 3 * window:
         window = max(8, len(v) // 3)
-    n = len(v) // window
-    if n < 1 or window < 8:
+    if len(v) // window < 1 or window < 8:
         return float(np.std(v)) if len(v) > 1 else 0.0
-    K = min(max_lag, window // 3)
+    degree = min(degree, window // 4)
+    K = min(max_lag, window // 4)
     x = np.linspace(-1.0, 1.0, window)
     A = np.vstack([x ** d for d in range(degree + 1)]).T
     Pm = A @ np.linalg.pinv(A)
     Q = np.eye(window) - Pm
-    segs = v[:n * window].reshape(n, window)
+    step = stride if stride and stride < window else window
+    segs = np.lib.stride_tricks.sliding_window_view(v, window)[::step]
     res = segs - segs @ Pm.T
     s2 = np.sum(res ** 2, axis=1)
-    quiet = res[np.argsort(s2)[:max(1, n // 2)]]
-    c_meas = np.array([np.mean(np.sum(quiet[:, :window - k] * quiet[:, k:], axis=1))
-                       for k in range(K + 1)])
-    if c_meas[0] <= 0.0:
+    scale = max(float(np.max(np.abs(v))), 1e-300)
+    live = s2 > window * (1e-12 * scale) ** 2
+    if not live.any():
         return 0.0
-    shifts = [np.eye(window, k=k) + np.eye(window, k=-k) for k in range(K + 1)]
-
-    def predicted(rho, kuse):
-        R = np.eye(window)
-        for k in range(1, kuse + 1):
-            R = R + rho[k] * shifts[k]
-        M = Q @ R @ Q
-        return np.array([np.trace(M, offset=k) for k in range(K + 1)]), M
-
-    white, _ = predicted(np.zeros(K + 1), 0)
-    kuse = 0
-    for k in range(1, K + 1):
-        if abs(c_meas[k] / c_meas[0] - white[k] / white[0]) > 3.0 / math.sqrt(quiet.size):
-            kuse = k
-        else:
-            break
-    rho = np.zeros(K + 1)
-    for _ in range(50):
-        cp, _ = predicted(rho, kuse)
-        scale = c_meas[0] / cp[0]
-        new = rho.copy()
-        lags = np.arange(1, kuse + 1)
-        new[1:kuse + 1] = np.clip(rho[1:kuse + 1] + (c_meas[1:kuse + 1] / scale
-                                                     - cp[1:kuse + 1]) / (window - lags), -1, 1)
-        done = np.max(np.abs(new - rho)) < 1e-7 if kuse else True
-        rho = new
-        if done:
-            break
-    _, M = predicted(rho, kuse)
-    lam = np.linalg.eigvalsh(M)
-    lam = lam[lam > 1e-12]
-    tot = float(lam.sum())
-    nu = tot * tot / float(np.sum(lam * lam))
-    a = tot / nu
-    sig2 = float(np.quantile(s2, 0.3)) / (a * chi2.ppf(0.3, nu))
-    c = chi2.ppf(truncate, nu)
-    mean_acc = nu * chi2.cdf(c, nu + 2) / chi2.cdf(c, nu)
-    for _ in range(30):
-        acc = s2 < a * sig2 * c
-        if not acc.any():
-            break
-        new = float(np.mean(s2[acc])) / (a * mean_acc)
-        if abs(new - sig2) <= 1e-10 * sig2:
+    res, s2 = res[live], s2[live]
+    QSQ = [Q @ Q] + [Q @ (np.eye(window, k=k) + np.eye(window, k=-k)) @ Q
+                     for k in range(1, K + 1)]
+    T = np.array([[np.trace(M, offset=k) for M in QSQ] for k in range(K + 1)])
+    use = np.argsort(s2)[:max(2, len(s2) // 4)]
+    sig2 = None
+    for _ in range(rounds):
+        q = res[use]
+        c = np.array([np.mean(np.sum(q[:, :window - k] * q[:, k:], axis=1))
+                      for k in range(K + 1)])
+        thr = 4.5 / math.sqrt(q.size)
+        lags = [k for k in range(1, K + 1)
+                if abs(c[k] / c[0] - T[k, 0] / T[0, 0]) > thr] if c[0] > 0 else []
+        cols = list(range(max(lags, default=0) + 1))
+        sol = np.linalg.lstsq(T[:, cols], c, rcond=None)[0]
+        rho = np.zeros(K + 1)
+        rho[cols] = sol / sol[0] if sol[0] > 0 else 0.0
+        rho[0] = 1.0
+        lam = np.linalg.eigvalsh(sum(r * m for r, m in zip(rho, QSQ)))
+        lam = lam[lam > 1e-12]
+        tot = float(lam.sum())
+        nu = tot * tot / float(np.sum(lam * lam))
+        a = tot / nu
+        if sig2 is None:
+            sig2 = float(np.quantile(s2, 0.1)) / (a * chi2.ppf(0.1, nu))
+        cut = chi2.ppf(truncate, nu)
+        mean_acc = nu * chi2.cdf(cut, nu + 2) / chi2.cdf(cut, nu)
+        for _ in range(60):
+            acc = s2 < a * sig2 * cut
+            if not acc.any():
+                break
+            new = float(np.mean(s2[acc])) / (a * mean_acc)
+            done = abs(new - sig2) <= 1e-10 * sig2
             sig2 = new
+            if done:
+                break
+        acc = np.flatnonzero(s2 < a * sig2 * cut)
+        if len(acc) < 2 or np.array_equal(acc, use):
             break
-        sig2 = new
+        use = acc
     return float(math.sqrt(max(sig2, 0.0)))
 
 
@@ -320,7 +318,7 @@ class RunModel:
             R = self.rate[c.sensor]
             n0 = int(math.ceil(self.max_off * R)) + 1
             self.n0[c.sensor] = n0
-            n_sim = int(math.floor(self.duration * R + 1e-9)) + 1
+            n_sim = last_sample_index(self.duration, R) + 1   # as the sensor bank samples
             k = np.rint(c.stamps * R).astype(int) + n0
             ok = (c.stamps >= 0.0) & (k >= 2 * n0) & (k < n_sim)
             self.meas[c.name] = c.values[ok]

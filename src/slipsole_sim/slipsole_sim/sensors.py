@@ -417,7 +417,7 @@ def _sos_filter(sos, x, zi):
     return y
 
 
-def _first_index(t0: float, rate: float) -> int:
+def first_sample_index(t0: float, rate: float) -> int:
     """Smallest k with k / rate >= t0."""
     k = math.ceil(t0 * rate)
     while (k - 1) / rate >= t0:
@@ -427,7 +427,7 @@ def _first_index(t0: float, rate: float) -> int:
     return k
 
 
-def _last_index(t1: float, rate: float) -> int:
+def last_sample_index(t1: float, rate: float) -> int:
     """Largest k with k / rate <= t1."""
     k = math.floor(t1 * rate)
     while (k + 1) / rate <= t1:
@@ -707,8 +707,8 @@ class SensorBank:
             stamps = np.empty(0)
             if nb:
                 if grp.k_next is None:
-                    grp.k_next = _first_index(float(bt[0]), grp.rate)
-                k1 = _last_index(self._t_last, grp.rate)
+                    grp.k_next = first_sample_index(float(bt[0]), grp.rate)
+                k1 = last_sample_index(self._t_last, grp.rate)
                 if k1 >= grp.k_next:
                     stamps = np.arange(grp.k_next, k1 + 1) / grp.rate
                     grp.k_next = k1 + 1

@@ -118,7 +118,7 @@ from ..params import (ENUMS, RANGES, ParameterError, SoleParams, flatten, load_y
 from ..params import to_dict as params_to_dict
 from ..plant import Plant
 from ..scenarios import Scenario, default_sole, package_share, scenario_from_dict
-from ..sensors import SensorBank, _first_index, _last_index, sensor_suite_from_dict
+from ..sensors import SensorBank, first_sample_index, last_sample_index, sensor_suite_from_dict
 
 NODE_NAME = "sole_plant"
 DEFAULT_SCENARIO = "thesis_slip_1mps.yaml"
@@ -381,8 +381,8 @@ class TruthSampler:
         bt = self._t + rows[:, 0].tolist()
         bv = self._rows + list(rows)
         if self.k_next is None:
-            self.k_next = _first_index(bt[0], self.rate)
-        k1 = _last_index(bt[-1], self.rate)
+            self.k_next = first_sample_index(bt[0], self.rate)
+        k1 = last_sample_index(bt[-1], self.rate)
         qs, out = [], []
         j = 0
         nb = len(bt)
@@ -450,7 +450,7 @@ class SoleRun:
         last_row_step = ((self.final_step - 1) // self.rec) * self.rec
         self.t_last_row = last_row_step * self.dt
         self.clock_rate = float(clock_rate)
-        self.k_end = _last_index(self.t_last_row, self.clock_rate)
+        self.k_end = last_sample_index(self.t_last_row, self.clock_rate)
         self.suite = sensor_suite_from_dict(scenario.sensors, "scenario.sensors")
         self.pitch = scenario_pitch(setup)
         self.bank = SensorBank(self.suite, p, scenario.seed, self.pitch)
