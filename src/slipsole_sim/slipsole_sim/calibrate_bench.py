@@ -17,6 +17,10 @@ when ``make bench`` writes it):
   of the measurement's noise floor (sensor noise and the declared sample-time jitter times
   the slope) on every channel, the held-out run simulated with a quarter of the fitting
   step; ``holdout_within_10pct_white_noise`` the same against the white noise alone;
+- ``holdout_within_10pct_true_floor`` / ``_true_noise``: the same against the generator's
+  truth, which the workflow never sees: what a perfect model leaves on the held-out run
+  (the run minus the same run generated clean), and the added white noise and ADC steps;
+- ``noise_floor_estimate``: the data-only noise floor over the noise actually added;
 - ``seconds``: per-run wall time (median, max) and the whole benchmark.
 """
 from __future__ import annotations
@@ -27,9 +31,11 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .calibrate import Options, calibrate
 from .effects import CATALOGUE
-from .runs_generator import NoiseModel, effect_gap, generate_run
+from .runs_generator import NoiseModel, effect_gap, generate_run, generated_noise
 
 COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
                             "compression": {"max_compression": 0.035, "speed": 0.035}}}
@@ -37,6 +43,9 @@ DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
 HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
 DROP = {"scenario": {"type": "drop_test", "duration": 0.8}}
 SLIP = {"scenario": {"type": "combined_slip", "duration": 1.5}}
+
+# the same run without noise, bias, ADC steps or jitter: what a perfect model predicts
+CLEAN = NoiseModel(scale=0.0, bias=False, quantization=False, jitter_std=0.0, clock_zero=0.0)
 
 # (label, scenario document, hidden catalogue effects, outside-catalogue change)
 CASES = [
@@ -111,7 +120,26 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
                             if p in true and true[p] != 0:
                                 errs[f"{e['name']}.{p}"] = abs(e["parameters"][p] / true[p] - 1)
                     row["parameter_error"] = errs
+                # the estimated noise floor against what the generator added (truth)
+                if rep.get("noise_floor"):
+                    gn = generated_noise(run, noise)
+                    row["noise_floor_estimate_ratio"] = {
+                        c: rep["noise_floor"][c] / gn[c] for c in rep["noise_floor"]
+                        if gn.get(c)}
                 if rep["verdict"] == "explained":
+                    # what a perfect model would leave on the held-out run: its noise, ADC
+                    # steps and sample jitter (the run minus the same run generated clean)
+                    clean, _ = generate_run(doc, effects, seed + 1000, CLEAN, outside=outside)
+                    true_floor = {c: float(np.std(hold.channels[c].values
+                                                  - clean.channels[c].values))
+                                  for c in rep["holdout_rms_after"] if c in clean.channels}
+                    hgn = generated_noise(hold, noise)
+                    row["holdout_ratio_true_floor"] = max(
+                        (rep["holdout_rms_after"][c] / true_floor[c] for c in true_floor
+                         if true_floor[c] > 0), default=None)
+                    row["holdout_ratio_true_noise"] = max(
+                        (rep["holdout_rms_after"][c] / hgn[c] for c in rep["holdout_rms_after"]
+                         if hgn.get(c)), default=None)
                     hf = rep.get("holdout_noise_floor", rep.get("noise_floor", {}))
                     row["holdout_ratio"] = max(
                         (rep["holdout_rms_after"][c] / hf[c] for c in rep["holdout_rms_after"]
@@ -182,9 +210,39 @@ def summarize(rows: list) -> dict:
         "holdout_within_10pct_white_noise": _within(expl, "holdout_ratio",
                                                     "the same against the sensor's white noise "
                                                     "alone (no allowance for jitter)"),
+        "holdout_within_10pct_true_floor": _within(
+            expl, "holdout_ratio_true_floor",
+            "held-out RMS after / what a perfect model leaves on that run (the generator's "
+            "noise, ADC steps and sample jitter: the run minus the same run generated clean); "
+            "truth the workflow never sees"),
+        "holdout_within_10pct_true_noise": _within(
+            expl, "holdout_ratio_true_noise",
+            "held-out RMS after / the generator's white noise and ADC steps alone (truth)"),
+        "noise_floor_estimate": _estimate_accuracy(rows),
         "seconds_per_run": {"median": statistics.median(times) if times else None,
                             "max": max(times) if times else None},
     }
+
+
+def _estimate_accuracy(rows) -> dict:
+    """How far the data-only noise floor is from the noise the generator added, per rig."""
+    per_rig: dict = {}
+    for r in rows:
+        for c, q in (r.get("noise_floor_estimate_ratio") or {}).items():
+            per_rig.setdefault(r["rig"], []).append((q, c, r))
+    out = {"note": "estimated noise floor / generated noise (white + ADC steps), every channel "
+                   "of every fitted run"}
+    allq = [q for v in per_rig.values() for q, _c, _r in v]
+    if allq:
+        out["within_10pct"] = sum(abs(q - 1) <= 0.1 for q in allq) / len(allq)
+        out["channels"] = len(allq)
+        out["ratio_min"], out["ratio_max"] = min(allq), max(allq)
+    out["per_rig"] = {
+        rig: {"median": statistics.median(q for q, _c, _r in v),
+              "min": min(q for q, _c, _r in v), "max": max(q for q, _c, _r in v),
+              "worst": max(v, key=lambda t: abs(t[0] - 1))[1]}
+        for rig, v in per_rig.items()}
+    return out
 
 
 def _within(rows, key, note):

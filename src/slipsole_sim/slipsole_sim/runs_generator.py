@@ -126,13 +126,8 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
     for name, st in streams.items():
         spec = getattr(lab, name)
         m = len(st.fields)
-        nstd = np.broadcast_to(np.asarray(spec.noise_std, dtype=float), (m,)) * noise.scale
-        q = np.broadcast_to(np.asarray(spec.quantization, dtype=float), (m,)).copy()
+        nstd, q = _noise_and_steps(spec, name, m, noise)
         bstd = np.broadcast_to(np.asarray(BIAS_STD.get(name, 0.0), dtype=float), (m,))
-        if noise.quantization:
-            q = np.where(q > 0, q, np.broadcast_to(np.asarray(QUANT.get(name, 0.0)), (m,)))
-        else:
-            q[:] = 0.0
         t = st.stamps
         jit = rng.normal(0.0, noise.jitter_std, len(t)) if noise.jitter_std > 0 else 0.0
         for j, fld in enumerate(st.fields):
@@ -157,6 +152,36 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
     run = MeasuredRun(out_doc, channels, cmds, "<generated>", "generated", 0.0, [])
     run.time_zero = tz
     return run, truth
+
+
+def _noise_and_steps(spec, name: str, m: int, noise: NoiseModel):
+    """Per field of a sensor: the white noise std and the ADC step the generator applies."""
+    nstd = np.broadcast_to(np.asarray(spec.noise_std, dtype=float), (m,)) * noise.scale
+    q = np.broadcast_to(np.asarray(spec.quantization, dtype=float), (m,)).copy()
+    if noise.quantization:
+        q = np.where(q > 0, q, np.broadcast_to(np.asarray(QUANT.get(name, 0.0)), (m,)))
+    else:
+        q[:] = 0.0
+    return nstd, q
+
+
+def generated_noise(run, noise: NoiseModel | None = None) -> dict:
+    """{channel: std} of what ``generate_run`` added to ``run``: white noise and quantization.
+
+    The truth a benchmark judges the estimated noise floor and the held-out residual against
+    (sqrt(std^2 + step^2 / 12)); the calibration itself never sees it."""
+    noise = noise or NoiseModel()
+    lab = sensor_suite_from_dict(copy.deepcopy(run.scenario().sensors),
+                                 "scenario.sensors")
+    out = {}
+    by_sensor = {}
+    for k, c in run.channels.items():
+        by_sensor.setdefault(c.sensor, []).append(k)
+    for name, chans in by_sensor.items():   # in the stream's field order, as generated
+        nstd, q = _noise_and_steps(getattr(lab, name), name, len(chans), noise)
+        for j, k in enumerate(chans):
+            out[k] = float(math.sqrt(nstd[j] ** 2 + q[j] ** 2 / 12.0))
+    return out
 
 
 def effect_gap(scenario, effects: dict, sensors=None, duration=None) -> dict:
