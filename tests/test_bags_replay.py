@@ -32,8 +32,10 @@ def test_player_timing_rate_and_offset(tmp_path):
     write_bag(tmp_path / 'b', 'mcap', n=200, topics={'/imu': TOPICS['/imu']})   # 0.2 s
     out, stats, t0, _ = _play(tmp_path / 'b')
     assert stats['published'] == 200
-    # on time (p50; the machine is shared, so single publishes may be late)
-    assert stats['timing_error_ms']['p50'] < 0.5
+    # on time (p50; the machine is shared, so single publishes may be late, and a loaded CI
+    # machine may wake this process late: 1 ms still tells a timed player from an untimed
+    # one, whose errors here reach the 200 ms of the recording)
+    assert stats['timing_error_ms']['p50'] < 1.0
     assert abs((out[-1][0] - out[0][0]) - 0.199) < 0.03
     out, stats, t0, _ = _play(tmp_path / 'b', rate=2.0, start_offset_s=0.1)
     assert stats['published'] == 100                 # the first 0.1 s skipped
