@@ -157,6 +157,18 @@ def test_noise_floor_leaves_out_constant_windows():
     assert cal.noise_floor(np.full(500, 2.0)) == 0.0
 
 
+def test_noise_floor_is_at_least_the_adc_step():
+    """Noise well below a 1.0 ADC step on a ramp: the samples are the ramp's staircase, which
+    no model matches closer than the step's q / sqrt(12) = 0.289 (the error here: 0.29)."""
+    t = np.arange(2000) / 1000.0
+    ramp = 50.0 * t
+    v = np.round(ramp + np.random.default_rng(0).normal(0, 0.05, t.size))
+    assert cal.adc_step(v) == 1.0
+    assert cal.adc_step(v * 1e-3) == pytest.approx(1e-3)    # after a unit conversion
+    assert np.std(v - ramp) == pytest.approx(0.29, abs=0.01)
+    assert cal.noise_floor(v) == pytest.approx(1.0 / math.sqrt(12.0), rel=0.03)
+
+
 # ---------------------------------------------------------------- measured-run I/O
 @pytest.fixture(scope="module")
 def delay_run():

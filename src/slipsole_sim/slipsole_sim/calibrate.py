@@ -121,8 +121,30 @@ def noise_floor(values: np.ndarray, window: int = 32, max_lag: int = 6, degree: 
     approached from below (a start at the 10 % quantile), so that a run with few quiet windows
     (a drop test, a rig that rings) is not pulled up by its many windows of signal. Windows
     that are exactly constant (a dead band, a held value) are not noise and are left out.
+    The floor is at least the ADC step's q / sqrt(12) (``adc_step``): a channel whose noise is
+    below its step reads constant over long stretches, but no model can match it closer.
     """
     v = np.asarray(values, dtype=float)
+    return max(_noise_std(v, window, max_lag, degree, truncate, stride, rounds),
+               adc_step(v) / math.sqrt(12.0))
+
+
+def adc_step(values: np.ndarray) -> float:
+    """The smallest step between distinct values of a channel (its resolution), 0 if none.
+
+    Values equal to 1e-9 of the channel's scale count as one (a unit conversion's rounding)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if len(v) < 2:
+        return 0.0
+    scale = float(np.max(np.abs(v)))
+    u = np.unique(v)
+    gaps = np.diff(u)
+    gaps = gaps[gaps > 1e-9 * scale]
+    return float(gaps.min()) if len(gaps) else 0.0
+
+
+def _noise_std(v, window, max_lag, degree, truncate, stride, rounds) -> float:
     if len(v) < 3 * window:
         window = max(8, len(v) // 3)
     if len(v) // window < 1 or window < 8:
