@@ -80,7 +80,8 @@ def _named(report) -> str:
 
 
 def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
-                    workers: int = 2, progress: bool = True, out: Path | None = None) -> dict:
+                    noise_cutoff_hz: float = 0.0, workers: int = 2, progress: bool = True,
+                    out: Path | None = None) -> dict:
     """Run the confusion-matrix benchmark; returns (and optionally writes) the results dict."""
     cases = CASES if cases is None else cases
     t0 = time.perf_counter()
@@ -95,7 +96,7 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
         for ns in noise_scales:
             for seed in seeds:
                 k += 1
-                noise = NoiseModel(scale=ns)
+                noise = NoiseModel(scale=ns, noise_cutoff_hz=noise_cutoff_hz)
                 run, _ = generate_run(doc, effects, seed, noise, outside=outside)
                 hold, _ = generate_run(doc, effects, seed + 1000, noise, outside=outside)
                 t1 = time.perf_counter()
@@ -157,6 +158,7 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
     res["settings"] = {"seeds": list(seeds), "noise_scales": list(noise_scales),
                        "generator": "dt/3, record 2 steps, datasheet noise x scale, random "
                                     "bias, ADC quantization, 5 us jitter, declared filters",
+                       "noise_cutoff_hz": noise_cutoff_hz,
                        "workers": workers}
     if out is not None:
         out = Path(out)
@@ -261,11 +263,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench/calibrate.json")
     ap.add_argument("--quick", action="store_true", help="one seed, one noise level")
+    ap.add_argument("--noise-cutoff", type=float, default=0.0, metavar="HZ",
+                    help="low-pass the generated noise (2nd-order Butterworth; 0 = white)")
     a = ap.parse_args(argv)
     if a.quick:
-        res = bench_calibrate(seeds=(0,), noise_scales=(1.0,), out=Path(a.out))
+        res = bench_calibrate(seeds=(0,), noise_scales=(1.0,), out=Path(a.out),
+                              noise_cutoff_hz=a.noise_cutoff)
     else:
-        res = bench_calibrate(out=Path(a.out))
+        res = bench_calibrate(out=Path(a.out), noise_cutoff_hz=a.noise_cutoff)
     s = {k: v for k, v in res.items() if k != "runs"}
     print(json.dumps(s, indent=2, default=float))
     return 0

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.signal import butter, sosfilt
 
 from .effects import CATALOGUE
 from .measured import Channel, MeasuredRun
@@ -63,6 +64,9 @@ class NoiseModel:
     bias: bool = True  # a random constant offset per channel (BIAS_STD)
     quantization: bool = True  # ADC steps (the sensor spec's, else QUANT)
     jitter_std: float = 5e-6  # s, std of the sample instants around their stamps (DAQ clock)
+    # Hz, 0 = white noise; else the noise passes a 2nd-order Butterworth low-pass at this
+    # cutoff (an amplifier's or DAQ's anti-alias filter), rescaled to keep its per-sample std
+    noise_cutoff_hz: float = 0.0
     clock_zero: float | None = None  # stamp of t = 0 (default: a random epoch-like value)
 
 
@@ -136,7 +140,7 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
                 v = np.interp(t + jit, t, v)
             if noise.bias:
                 v = v + rng.normal(0.0, bstd[j])
-            v = v + rng.normal(0.0, 1.0, len(v)) * nstd[j]
+            v = v + _noise(rng, len(v), noise.noise_cutoff_hz, spec.rate) * nstd[j]
             if q[j] > 0:
                 v = np.round(v / q[j]) * q[j]
             channels[f"{name}.{fld}"] = Channel(name, fld, st.units[j], t.copy(), v)
@@ -152,6 +156,16 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
     run = MeasuredRun(out_doc, channels, cmds, "<generated>", "generated", 0.0, [])
     run.time_zero = tz
     return run, truth
+
+
+def _noise(rng, n: int, cutoff_hz: float, rate: float) -> np.ndarray:
+    """n samples of unit-std noise: white, or low-passed (2nd-order Butterworth) and rescaled."""
+    if cutoff_hz <= 0.0:
+        return rng.normal(0.0, 1.0, n)
+    sos = butter(2, cutoff_hz, btype="low", fs=rate, output="sos")
+    gain = math.sqrt(float(np.sum(sosfilt(sos, np.r_[1.0, np.zeros(4095)]) ** 2)))
+    warm = 512   # the filter's start-up transient is dropped
+    return sosfilt(sos, rng.normal(0.0, 1.0, n + warm))[warm:] / gain
 
 
 def _noise_and_steps(spec, name: str, m: int, noise: NoiseModel):
