@@ -141,11 +141,19 @@ def test_noise_floor_of_filtered_noise():
     gain = math.sqrt(np.sum(sps.sosfilt(sos, np.r_[1.0, np.zeros(3000)]) ** 2))
     t = np.arange(1500) / 1000.0
     curve = 300 * np.clip(1 - (t - 0.5) / 0.6, 0, 1) ** 2 + 20 * np.sin(2 * np.pi * 3 * t)
-    est = []
+    est, rho = [], []
     for s in range(10):
         e = sps.sosfilt(sos, np.random.default_rng(s).normal(0, 1, t.size + 300))[300:] / gain
         est.append(cal.noise_floor(curve + e))
+        rho.append(cal.noise_estimate(curve + e)[1][1:4])
     assert np.mean(est) == pytest.approx(1.0, rel=0.1)
+    # its autocorrelation too (what the evidence is discounted by), against a long realization;
+    # measured: 0.895/0.651/0.394 against 0.886/0.621/0.344 (the curve leaks a little into
+    # the windows taken for noise: 1 + 2 sum rho over lags 1-6 is 5.5 against 5.0)
+    long = sps.sosfilt(sos, np.random.default_rng(99).normal(0, 1, 200_000))[500:]
+    ref = [np.mean(long[:-k] * long[k:]) / np.mean(long * long) for k in (1, 2, 3)]
+    assert np.mean(rho, axis=0) == pytest.approx(ref, abs=0.06)
+    assert cal.noise_estimate(np.random.default_rng(5).normal(0, 1, 1500))[1][1:].max() == 0.0
 
 
 def test_noise_floor_leaves_out_constant_windows():

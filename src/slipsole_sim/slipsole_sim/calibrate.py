@@ -124,9 +124,19 @@ def noise_floor(values: np.ndarray, window: int = 32, max_lag: int = 6, degree: 
     The floor is at least the ADC step's q / sqrt(12) (``adc_step``): a channel whose noise is
     below its step reads constant over long stretches, but no model can match it closer.
     """
+    return noise_estimate(values, window, max_lag, degree, truncate, stride, rounds)[0]
+
+
+def noise_estimate(values: np.ndarray, window: int = 32, max_lag: int = 6, degree: int = 5,
+                   truncate: float = 0.995, stride: int | None = 16,
+                   rounds: int = 4) -> tuple[float, np.ndarray]:
+    """(std, autocorrelation at lags 0..max_lag) of a channel's noise (see ``noise_floor``)."""
     v = np.asarray(values, dtype=float)
-    return max(_noise_std(v, window, max_lag, degree, truncate, stride, rounds),
-               adc_step(v) / math.sqrt(12.0))
+    sigma, rho = _noise_std(v, window, max_lag, degree, truncate, stride, rounds)
+    out = np.zeros(max_lag + 1)
+    out[0] = 1.0
+    out[1:len(rho)] = rho[1:max_lag + 1]
+    return max(sigma, adc_step(v) / math.sqrt(12.0)), out
 
 
 def adc_step(values: np.ndarray) -> float:
@@ -144,11 +154,12 @@ def adc_step(values: np.ndarray) -> float:
     return float(gaps.min()) if len(gaps) else 0.0
 
 
-def _noise_std(v, window, max_lag, degree, truncate, stride, rounds) -> float:
+def _noise_std(v, window, max_lag, degree, truncate, stride, rounds):
+    white = np.ones(1)
     if len(v) < 3 * window:
         window = max(8, len(v) // 3)
     if len(v) // window < 1 or window < 8:
-        return float(np.std(v)) if len(v) > 1 else 0.0
+        return (float(np.std(v)) if len(v) > 1 else 0.0), white
     degree = min(degree, window // 4)
     K = min(max_lag, window // 4)
     x = np.linspace(-1.0, 1.0, window)
@@ -162,7 +173,7 @@ def _noise_std(v, window, max_lag, degree, truncate, stride, rounds) -> float:
     scale = max(float(np.max(np.abs(v))), 1e-300)
     live = s2 > window * (1e-12 * scale) ** 2
     if not live.any():
-        return 0.0
+        return 0.0, white
     res, s2 = res[live], s2[live]
     QSQ = [Q @ Q] + [Q @ (np.eye(window, k=k) + np.eye(window, k=-k)) @ Q
                      for k in range(1, K + 1)]
@@ -203,7 +214,7 @@ def _noise_std(v, window, max_lag, degree, truncate, stride, rounds) -> float:
         if len(acc) < 2 or np.array_equal(acc, use):
             break
         use = acc
-    return float(math.sqrt(max(sig2, 0.0)))
+    return float(math.sqrt(max(sig2, 0.0))), rho
 
 
 # ---------------------------------------------------------------------------- phases
@@ -351,9 +362,12 @@ class RunModel:
             self.hold[c.name] = hold
             self.fit[c.name] = ~hold
         declared = (run.measurement.get("noise_floor") or {})
+        self.noise_rho = {}
         for c in self.channels:
             v = self.meas[c.name]
-            s = float(declared[c.name]) if c.name in declared else noise_floor(v)
+            s, self.noise_rho[c.name] = noise_estimate(v)
+            if c.name in declared:
+                s = float(declared[c.name])
             scale = max(float(np.max(np.abs(v))) if len(v) else 1.0, 1e-12)
             # the estimate includes quantization; a constant channel gets a tiny floor
             self.sigma[c.name] = max(s, 1e-9 * scale)
@@ -1184,27 +1198,10 @@ def _bad(report, diags, opts):
 
 
 def _correlation_factor(models) -> float:
-    """1 + 2 sum of the noise autocorrelation (lags 1..8), averaged over channels (>= 1)."""
-    fs = []
-    for m in models:
-        for n in m.names:
-            v = m.meas[n]
-            if len(v) < 64:
-                continue
-            w = 32
-            k = len(v) // w
-            seg = v[:k * w].reshape(k, w)
-            x = np.linspace(-1, 1, w)
-            A = np.vstack([np.ones(w), x, x * x]).T
-            res = seg - seg @ (A @ np.linalg.pinv(A)).T
-            s2 = np.sum(res ** 2, axis=1)
-            q = res[np.argsort(s2)[:max(1, k // 2)]]
-            r0 = np.mean(q * q)
-            if r0 <= 0:
-                continue
-            rho = [np.mean(q[:, :-j] * q[:, j:]) / r0 for j in range(1, 9)]
-            # detrending biases the autocorrelation low; only positive correlation inflates
-            fs.append(max(1.0, 1.0 + 2.0 * float(np.sum(np.clip(rho, 0, None)))))
+    """1 + 2 sum of the noise autocorrelation (lags 1..6, ``noise_estimate``; only positive
+    correlation inflates), the median over channels (>= 1)."""
+    fs = [1.0 + 2.0 * float(np.sum(np.clip(m.noise_rho[n][1:], 0.0, None)))
+          for m in models for n in m.names if len(m.meas[n]) >= 64]
     return float(np.median(fs)) if fs else 1.0
 
 
