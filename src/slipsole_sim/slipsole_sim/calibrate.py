@@ -93,6 +93,9 @@ class Options:
     min_delta_bic: float = 10.0  # evidence an effect must bring
     min_improvement: float = 0.03  # ... and the rms/noise of some channel must drop by this
     confound_bic: float = 10.0  # two candidates closer than this cannot be told apart
+    # refit the named effect with a quarter step where the fitting step's numerical error is
+    # at least this many noise floors (rms) on some channel
+    fine_polish: float = 0.25
     workers: int = 2
     progress: bool = True
 
@@ -1134,6 +1137,11 @@ def calibrate(runs: list, holdout: list | None = None, opts: Options | None = No
                         f"rms {chosen[0]['holdout_ratio']:.3f} vs {c['holdout_ratio']:.3f} "
                         f"x noise): a run that excites them differently would")
                     report.setdefault("confounded_with", []).append(c["key"])
+            fine = _fine_polish(prob, chosen[0], base, opts, report["model_numerical_error"])
+            if fine is not None:
+                chosen = [fine]
+                final = (fine["spec"], np.array(fine["x"]), fine["stats"])
+                report["refit_dt"] = models[0].setup.params.integrator.dt
         elif verdict == "unexplained":
             report["closest_candidate"] = best["key"]
     report["verdict"] = verdict
@@ -1334,12 +1342,12 @@ def _significant(c, base, opts) -> bool:
     return gain >= opts.min_improvement
 
 
-def _polish(prob, cand, base, opts):
+def _polish(prob, cand, base, opts, max_nfev: int | None = None):
     """Continue the least squares of a candidate from its solution (more evaluations)."""
     spec = cand["spec"]
     nf = len(_free_params(spec))
     r = fit_spec(prob, spec, np.array(cand["x"][nf:]) * prob.off_scale, cand["values_raw"],
-                 max_nfev=3 * opts.max_nfev)
+                 max_nfev=max_nfev or 3 * opts.max_nfev)
     if r.get("failed"):
         return None
     st = prob.stats(spec, np.array(r["x"]), [m.labels for m in prob.models])
@@ -1349,6 +1357,33 @@ def _polish(prob, cand, base, opts):
              ratio=max(d["ratio"] for ch in st["channels"] for d in ch.values()),
              holdout_ratio=max(d["holdout_ratio"] for ch in st["channels"] for d in ch.values()))
     return c
+
+
+def _fine_polish(prob, cand, base, opts, num_err: dict):
+    """The named effect refitted with a quarter of the fitting step, from its solution.
+
+    Where the fitting step's numerical error is a sizeable part of the noise (rms at least
+    ``opts.fine_polish`` noise floors on some channel), the fitted parameters absorb some of
+    it: a 0.01 % frequency error of a ringing rig is worth 0.2 N on another run of it. The
+    parameters reported, written and judged on the held-out run are the refitted ones (kept
+    if they still explain the run). Returns the refitted candidate or None."""
+    m0 = prob.models[0]
+    worst = max((num_err.get(n, 0.0) / m0.sigma[n] for n in m0.names), default=0.0)
+    if worst < opts.fine_polish:
+        return None
+    _log(opts, f"  refitting {cand['key']} with a quarter step (numerical error "
+               f"{worst:.2f}x noise at the fitting step)")
+    for m in prob.models:
+        _refine(m, HOLDOUT_REFINE)
+    for m in prob.models:   # the floor's numerical part at the finer step: a quarter or less
+        m.floor = {n: np.sqrt(m.sigma[n] ** 2 + (m.num_err[n] / HOLDOUT_REFINE) ** 2)
+                   for n in m.names}
+    pol = _polish(prob, cand, base, opts, max_nfev=opts.max_nfev)
+    if pol is None or not pol["explains"]:
+        return None
+    pol["ci"] = pol.get("ci") or cand.get("ci")
+    pol["fine_polish"] = True
+    return pol
 
 
 def _explains(st, opts) -> bool:
