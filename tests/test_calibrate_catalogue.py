@@ -1,7 +1,7 @@
 """The calibration workflow on generated measured runs (fixed seeds): every catalogue effect,
 no effect, two effects, a confounded pair and an effect outside the catalogue.
 
-Each run is simulated with the effect hidden, at dt / 3 with datasheet noise, bias,
+Each run is simulated with the effect hidden, at dt / 6 with datasheet noise, bias,
 quantization and jitter (runs_generator); the workflow runs on the base model with the whole
 catalogue. Sizes are the thesis' discrepancies where it gives one (docs/calibration.md).
 """

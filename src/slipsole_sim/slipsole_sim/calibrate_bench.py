@@ -156,7 +156,7 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
     res["seconds_total"] = time.perf_counter() - t0
     res["runs"] = rows
     res["settings"] = {"seeds": list(seeds), "noise_scales": list(noise_scales),
-                       "generator": "dt/3, record 2 steps, datasheet noise x scale, random "
+                       "generator": "dt/6, record 4 steps, datasheet noise x scale, random "
                                     "bias, ADC quantization, 5 us jitter, declared filters",
                        "noise_cutoff_hz": noise_cutoff_hz,
                        "workers": workers}

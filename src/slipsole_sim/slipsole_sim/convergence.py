@@ -1,7 +1,7 @@
 """Step-size convergence study of the plant on the calibration benchmark's rigs.
 
 ``python -m slipsole_sim.convergence [--out out/bench/convergence.json]`` runs each rig
-scenario at dt = 0.2, 0.1, 0.05 and 0.025 ms and at the run generator's step (dt / 3), all
+scenario at dt = 0.2, 0.1, 0.05 and 0.025 ms and at the run generator's step (dt / 6), all
 recorded on a common 0.4 ms grid, and reports per channel the RMS and largest difference
 from a reference at 6.25 us, on the channels the rig records, next to the sensor's noise (the calibration's floor).
 A converged plant differs between step sizes by well below that noise.
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .plant import Plant
+from .runs_generator import GENERATOR_DT_FACTOR
 from .scenarios import scenario_from_dict
 
 RIGS = {"drop_test": 0.8, "sliding_impact": 0.8, "horizontal_force": 1.0,
@@ -32,7 +33,8 @@ RIG_CHANNELS = {"drop_test": ("normal_ground",),
                 "horizontal_force": ("normal_ground", "friction_ground"),
                 "combined_slip": ("normal_ground", "friction_ground", "ay2", "p0"),
                 "standing_deflation": ("normal_ground", "p0")}
-STEPS = (2e-4, 1e-4, 2e-4 / 3, 5e-5, 2.5e-5)
+GENERATOR_STEP = 2e-4 * GENERATOR_DT_FACTOR
+STEPS = (2e-4, 1e-4, 5e-5, GENERATOR_STEP, 2.5e-5)
 REFERENCE = 6.25e-6
 GRID = 4e-4
 
@@ -52,7 +54,7 @@ def _run(rig, duration, dt, events=None):
 def study(rigs=RIGS) -> dict:
     out = {}
     for rig, dur in rigs.items():
-        gen, _ = _run(rig, dur, STEPS[2])  # the generator's step: it fires the trigger
+        gen, _ = _run(rig, dur, GENERATOR_STEP)  # the generator's step: it fires the trigger
         sc = scenario_from_dict({"scenario": {"type": rig, "duration": dur}}, "<c>")
         ev = None
         if gen.fired_at is not None:

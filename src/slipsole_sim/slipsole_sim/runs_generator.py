@@ -2,8 +2,9 @@
 
 ``generate_run(scenario, effects, seed)`` simulates a scenario with catalogue effects switched
 on (or a hidden change outside the catalogue), with an integrator step and record interval
-different from the fitting model's (dt / 3 and two steps, 0.133 ms, by default; the fitting
-model uses dt, dt / 2 or dt / 4 and records every step), and records it the way a
+different from the fitting model's (dt / 6 and four steps, 0.133 ms, by default; the fitting
+model uses dt, dt / 2 or dt / 4 and records every step; the held-out runs a quarter of
+that), and records it the way a
 lab's data acquisition would: each sensor's datasheet noise (times ``noise.scale``), a random
 constant bias, quantization, sample-instant jitter and the sensor's low-pass filter, on a
 recording clock that does not start at zero. The result is a ``MeasuredRun`` whose scenario
@@ -58,6 +59,13 @@ OUTSIDE_CATALOGUE = {
 }
 
 
+# The generator's step, as a fraction of the scenario's. Measured data carry no integration
+# error, so the generator's own should be far below the noise: at dt / 3 it was 0.42 of the
+# lowest benchmark noise on the drop test's plate force with a ringing support (RMS against
+# dt / 24), at dt / 6 it is 0.04 (every other case: at most 0.12 at dt / 6, 0.18 at dt / 3).
+GENERATOR_DT_FACTOR = 1.0 / 6.0
+
+
 @dataclass
 class NoiseModel:
     scale: float = 1.0  # multiplies each sensor's datasheet noise std
@@ -77,7 +85,7 @@ def _doc(scenario) -> dict:
 
 
 def generate_run(scenario, effects: dict | None = None, seed: int = 0,
-                 noise: NoiseModel | None = None, dt_factor: float = 1.0 / 3.0,
+                 noise: NoiseModel | None = None, dt_factor: float = GENERATOR_DT_FACTOR,
                  record_interval: float = 2e-4 / 1.5, sensors=None, outside: str | None = None,
                  duration: float | None = None):
     """Simulate ``scenario`` (path or document) with hidden effects; return (run, truth).
