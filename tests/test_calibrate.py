@@ -118,8 +118,8 @@ def _bounces(t):
     for t0, width, peak in ((0.09, 0.08, 2000.0), (0.28, 0.12, 1500.0), (0.44, 0.12, 1100.0)):
         on = (t >= t0) & (t < t0 + width)
         f[on] = peak * np.sin(np.pi * (t[on] - t0) / width)
-    late = t >= 0.6
-    f[late] = 500.0 + 400.0 * np.exp(-3.0 * (t[late] - 0.6)) * np.sin(2 * np.pi * 20 * (t[late] - 0.6))
+    s = t[t >= 0.6] - 0.6
+    f[t >= 0.6] = 500.0 + 400.0 * np.exp(-3.0 * s) * np.sin(2 * np.pi * 20 * s)
     return f
 
 
