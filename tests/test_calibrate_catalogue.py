@@ -99,3 +99,30 @@ def test_effect_outside_the_catalogue_is_unexplained(doc, outside):
     rep = _cal(doc, {}, seed=51, holdout=False, outside=outside)
     assert rep["verdict"] == "unexplained"
     assert rep["effects"] == []
+
+
+# ------------------------------------------------------------------ coloured (filtered) noise
+def test_filtered_noise_widens_the_margins_by_its_correlation():
+    """_widened: the white-noise margin times sqrt(1 + 2 sum rho^2) (hand values)."""
+    from slipsole_sim.calibrate import _widened
+    assert _widened(1.10, {"spread": 1.0}) == pytest.approx(1.10)
+    assert _widened(1.10, {"spread": 4.0}) == pytest.approx(1.20)
+    assert _widened(1.6, {}) == pytest.approx(1.6)
+
+
+@pytest.mark.parametrize("effects", [{}, {"sensor_delay": CASES["sensor_delay"][1]}],
+                         ids=["no_effect", "sensor_delay"])
+def test_noise_through_a_100_hz_filter(effects):
+    """A lab's noise is low-passed with its signal (2nd-order Butterworth, 100 Hz of 1 kHz:
+    about four samples of it are worth one independent one). Seed 0 is the benchmark's
+    (calibrate_bench --quick --noise-cutoff 100): with the white-noise margins both runs were
+    called 'unexplained' (and six of the nine effects were not named there)."""
+    from slipsole_sim.runs_generator import NoiseModel
+    noise = NoiseModel(noise_cutoff_hz=100.0)
+    rep = _cal(HORIZONTAL, effects, seed=0, noise=noise)
+    if not effects:
+        assert rep["verdict"] == "no_discrepancy"
+        return
+    assert rep["verdict"] == "explained"
+    assert [e["name"] for e in rep["effects"]] == ["sensor_delay"]
+    assert rep["effects"][0]["parameters"]["delay"] == pytest.approx(0.006, rel=0.05)

@@ -252,6 +252,12 @@ def main(argv=None):
               f"held-out within 10 % of the noise floor {hw['within']}/{hw['runs']} "
               f"({c['holdout_within_10pct_white_noise']['within']} against the white noise "
               f"alone, no allowance for the DAQ's jitter)")
+        tf, tn = c["holdout_within_10pct_true_floor"], c["holdout_within_10pct_true_noise"]
+        ne = c["noise_floor_estimate"]
+        print(f"  against the generator's truth: held-out within 10 % of what a perfect model "
+              f"leaves {tf['within']}/{tf['runs']}, of the added noise alone "
+              f"{tn['within']}/{tn['runs']}; noise floor estimated within 10 % on "
+              f"{100 * ne.get('within_10pct', 0):.1f} % of {ne.get('channels', 0)} channels")
         print(f"  seconds per run median {sp['median']:.1f}, worst {sp['max']:.1f} (target <= 60); "
               f"total {c['seconds_total']:.0f} s")
         print(f"wrote {out / 'calibrate.json'}")

@@ -375,6 +375,10 @@ class RunModel:
             # the estimate includes quantization; a constant channel gets a tiny floor
             self.sigma[c.name] = max(s, 1e-9 * scale)
         self.names = [c.name for c in self.channels if len(self.meas[c.name]) > 0]
+        # how many samples of this noise are worth one independent one, for a sum of squares
+        # (1 + 2 sum rho_k^2): the spread of an RMS over the run, and of the floor's estimate
+        self.spread = {n: 1.0 + 2.0 * float(np.sum(self.noise_rho[n][1:] ** 2))
+                       for n in self.names}
         self.num_err = {n: np.zeros(len(self.meas[n])) for n in self.names}
         self.floor = {n: np.full(len(self.meas[n]), self.sigma[n]) for n in self.names}
         self.last_floor = dict(self.floor)
@@ -427,13 +431,16 @@ class RunModel:
             out[c.name] = y[k]
         return out
 
-    def residuals(self, pred: dict) -> dict:
+    def residuals(self, pred: dict, tolerant: bool = False) -> dict:
         """{channel: ((r - bias) / floor, bias)} over all kept samples, bias from the fit part.
 
         The floor is the noise floor, the model's numerical error, and the size of any abrupt
         jump of the model between neighbouring samples (a stop or lock-in resolved only to
         an integrator step: which sample it falls on is not a physical prediction, and
-        without this the cost would jump with the parameters), and the model's slope times
+        without this the cost would jump with the parameters; with ``tolerant``, for the RMS
+        reported and judged, the two samples of such a jump are also compared with the model
+        on its other side, the nearer counting, so that one event a sample off does not
+        dominate an RMS; the fit keeps the plain residual), and the model's slope times
         its timing uncertainty: the sample-time jitter (``measurement.timing_jitter``, default
         ``Options.timing_jitter``) and the model's event resolution, one integrator step
         (dt / sqrt(12)): events are decided at step boundaries, a real one happens anywhere."""
@@ -445,10 +452,18 @@ class RunModel:
             r = self.meas[n] - y
             f = self.bias_mask.get(n, self.fit[n])
             b = float(np.mean(r[f])) if f.any() else float(np.mean(r))
+            ab = _abrupt(y, self.sigma[n])
+            jumps = np.flatnonzero(ab > 0)
+            if tolerant and len(jumps):
+                # next to an isolated jump the sample may show either side of it (the event
+                # fell a fraction of a sample earlier or later): the nearer side is compared
+                y_nb = y[np.clip(np.stack([jumps, jumps - 1, jumps + 1]), 0, len(y) - 1)]
+                cand = self.meas[n][jumps] - y_nb
+                r = r.copy()
+                r[jumps] = cand[np.argmin(np.abs(cand - b), axis=0), np.arange(len(jumps))]
             slope = np.gradient(y) * self.rate[self.channels_by_name[n].sensor] \
                 if len(y) > 2 else np.zeros(len(y))
-            fl = np.sqrt(self.floor[n] ** 2 + _abrupt(y, self.sigma[n]) ** 2
-                         + (tau * slope) ** 2)
+            fl = np.sqrt(self.floor[n] ** 2 + ab ** 2 + (tau * slope) ** 2)
             self.last_floor[n] = fl
             # what a perfect model would leave: the sensor noise and the DAQ's sample-time
             # jitter on the slope (no allowance for the model's own numerics)
@@ -606,13 +621,13 @@ class Problem:
                 delays[sensor] = delays.get(sensor, 0.0) + v["delay"]
         return tuple(plant), delays, offsets, vals
 
-    def evaluate(self, spec: Spec, x: np.ndarray):
+    def evaluate(self, spec: Spec, x: np.ndarray, tolerant: bool = False):
         plant, delays, offsets, vals = self.split(spec, x)
         out = []
         for m, off in zip(self.models, offsets):
             truth, setup = m.simulate(plant)
             pred = m.predict(truth, setup, float(off), delays)
-            out.append((pred, m.residuals(pred), truth, setup))
+            out.append((pred, m.residuals(pred, tolerant), truth, setup))
         return out, vals
 
     def coarse_offsets(self, spec: Spec, x: np.ndarray) -> np.ndarray:
@@ -632,7 +647,7 @@ class Problem:
         return np.concatenate(parts) if parts else np.zeros(1)
 
     def stats(self, spec: Spec, x: np.ndarray, phases=None) -> dict:
-        ev, vals = self.evaluate(spec, x)
+        ev, vals = self.evaluate(spec, x, tolerant=True)
         rss_fit = 0.0
         n_fit = 0
         rss_hold = 0.0
@@ -655,7 +670,8 @@ class Problem:
                      "rms_all": _rms(z * fl), "ratio_all": _rms(z),
                      "measurement_floor": m.last_meas_floor[n],
                      "ratio_measurement_floor": _rms(z * fl) / m.last_meas_floor[n]
-                     if m.last_meas_floor[n] > 0 else math.inf}
+                     if m.last_meas_floor[n] > 0 else math.inf,
+                     "spread": m.spread[n]}
                 if phases is not None:
                     lab = phases[mi][n]
                     d["phases"] = {}
@@ -1213,14 +1229,23 @@ def _correlation_factor(models) -> float:
     return float(np.median(fs)) if fs else 1.0
 
 
+def _widened(ratio: float, d: dict) -> float:
+    """A ratio threshold set for white noise, widened for a channel with correlated noise.
+
+    An RMS over correlated noise, and the floor estimated from it, scatter as if they had
+    ``1 / spread`` as many samples (spread = 1 + 2 sum rho_k^2, 1 for white noise): the
+    margin above 1 grows with sqrt(spread)."""
+    return 1.0 + (ratio - 1.0) * math.sqrt(max(d.get("spread", 1.0), 1.0))
+
+
 def _discrepancies(st, models, opts) -> list:
     out = []
     for mi, ch in enumerate(st["channels"]):
         for n, d in ch.items():
-            if d["ratio"] > opts.disc_ratio:
+            if d["ratio"] > _widened(opts.disc_ratio, d):
                 out.append({"run": mi, "channel": n, "phase": "all", "ratio": d["ratio"]})
             for ph, pd in d.get("phases", {}).items():
-                if pd["n"] >= opts.min_phase and pd["ratio"] > opts.phase_ratio:
+                if pd["n"] >= opts.min_phase and pd["ratio"] > _widened(opts.phase_ratio, d):
                     out.append({"run": mi, "channel": n, "phase": ph, "ratio": pd["ratio"]})
     return out
 
@@ -1391,15 +1416,18 @@ def _explains(st, opts) -> bool:
     (the latter allowing for its fewer samples: + 2.5 / sqrt(2 n)), and every phase within
     explained_phase_ratio. The channel RMS leaves out its worst 1 % of samples (scaled so
     that pure noise still reads 1): one event the model places a step off must not veto an
-    effect that explains the rest; the phase test still sees it."""
+    effect that explains the rest; the phase test still sees it. Each margin is widened for a
+    channel whose noise is correlated (``_widened``; white noise: as stated)."""
     for ch in st["channels"]:
         for d in ch.values():
             tol_hold = 2.5 / math.sqrt(2.0 * max(d.get("n_hold", 1), 1))
-            if d["ratio_trim"] > opts.explained_ratio or \
-                    d["holdout_ratio_trim"] > opts.explained_ratio + tol_hold:
+            tol_hold *= math.sqrt(max(d.get("spread", 1.0), 1.0))
+            limit = _widened(opts.explained_ratio, d)
+            if d["ratio_trim"] > limit or d["holdout_ratio_trim"] > limit + tol_hold:
                 return False
             for pd in d.get("phases", {}).values():
-                if pd["n"] >= opts.min_phase and pd["ratio"] > opts.explained_phase_ratio:
+                if pd["n"] >= opts.min_phase and \
+                        pd["ratio"] > _widened(opts.explained_phase_ratio, d):
                     return False
     return True
 
