@@ -1,8 +1,9 @@
 """`make bench`: benchmarks as scripts, printed as ratios measured side by side in one run.
 
 Writes out/bench/plant.json, graph.json, bags.json, convergence.json (the plant's step-size
-study) and calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
-one noise level). Timings are medians over repeats on this machine; the machine is noisy,
+study), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
+one noise level) and calibrate_filtered_noise.json (the same, one seed and level, with the
+noise low-passed at 100 Hz). Timings are medians over repeats on this machine; the machine is noisy,
 so every figure that matters is a ratio (simulated time over wall time) measured here.
 """
 from __future__ import annotations
@@ -261,6 +262,21 @@ def main(argv=None):
         print(f"  seconds per run median {sp['median']:.1f}, worst {sp['max']:.1f} (target <= 60); "
               f"total {c['seconds_total']:.0f} s")
         print(f"wrote {out / 'calibrate.json'}")
+        # the same on noise low-passed at 100 Hz (one seed, one level: 17 runs; the full
+        # matrix: python -m slipsole_sim.calibrate_bench --noise-cutoff 100)
+        print("calibrate: the same with noise through a 100 Hz filter (one seed, one noise "
+              "level) ...", flush=True)
+        cc = bench_calibrate(seeds=(0,), noise_scales=(1.0,), noise_cutoff_hz=100.0,
+                             workers=a.workers, progress=True,
+                             out=out / "calibrate_filtered_noise.json")
+        i, f, u = cc["identification"], cc["false_positive"], cc["outside_unexplained"]
+        tf = cc["holdout_within_10pct_true_floor"]
+        print(f"  filtered noise: named right {i['named_right']}/{i['runs_gap_ge_2_noise']}; "
+              f"false positives {f['named_something']}/{f['runs']} (no_discrepancy "
+              f"{cc['confusion'].get('none', {}).get('no_discrepancy', 0)}/{f['runs']}); "
+              f"outside unexplained {u['unexplained']}/{u['runs']}; held-out within 10 % of "
+              f"what a perfect model leaves {tf['within']}/{tf['runs']}")
+        print(f"wrote {out / 'calibrate_filtered_noise.json'}")
     return 0
 
 
