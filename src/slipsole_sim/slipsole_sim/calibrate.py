@@ -136,21 +136,9 @@ def noise_estimate(values: np.ndarray, window: int = 32, max_lag: int = 6, degre
     """(std, autocorrelation at lags 0..max_lag) of a channel's noise (see ``noise_floor``)."""
     v = np.asarray(values, dtype=float)
     sigma, rho = _noise_std(v, window, max_lag, degree, truncate, stride, rounds)
-    if 1.0 + 2.0 * float(np.sum(rho[1:] ** 2)) > 1.5:
-        # correlated noise: a window 1.5x as long keeps more of its low-frequency power out
-        # of the detrend (less to restore through the correlation model) but takes in more
-        # signal; either estimate is the noise plus what signal leaks in, the smaller is the
-        # less contaminated (100 Hz-filtered benchmark runs: within 10 % on 80 % of channels
-        # against 52 % with one window; white noise never gets here)
-        w2 = (3 * window) // 2
-        s2, r2 = _noise_std(v, w2, (4 * max_lag) // 3, degree, truncate,
-                            (3 * stride) // 2 if stride else None, rounds)
-        if s2 < sigma:
-            sigma, rho = s2, r2
     out = np.zeros(max_lag + 1)
     out[0] = 1.0
-    n = min(len(rho), max_lag + 1)
-    out[1:n] = rho[1:n]
+    out[1:len(rho)] = rho[1:max_lag + 1]
     return max(sigma, adc_step(v) / math.sqrt(12.0)), out
 
 
