@@ -506,10 +506,14 @@ class RunModel:
             p.dt = p.dt / 2.0
             p.record_interval = p.dt
             self._cache_key = None
-        for n in self.names:
-            self.floor[n] = np.sqrt(self.sigma[n] ** 2 + self.num_err[n] ** 2)
+        self.use_numerical_error()
         self.fit_dt = self.setup.params.integrator.dt
         return out
+
+    def use_numerical_error(self, share: float = 1.0):
+        """The floor: the noise and ``share`` of the model's numerical error (per sample)."""
+        for n in self.names:
+            self.floor[n] = np.sqrt(self.sigma[n] ** 2 + (share * self.num_err[n]) ** 2)
 
     def coarse_offset(self, truth, setup, delays: dict | None = None) -> float:
         """Time offset by cross-correlation: integer-sample shifts of the sim, best fit."""
@@ -1229,13 +1233,17 @@ def _correlation_factor(models) -> float:
     return float(np.median(fs)) if fs else 1.0
 
 
-def _widened(ratio: float, d: dict) -> float:
-    """A ratio threshold set for white noise, widened for a channel with correlated noise.
+def _spread_scale(d: dict) -> float:
+    """sqrt(spread) of a channel's stats: how much wider than for white noise its RMS scatters.
 
     An RMS over correlated noise, and the floor estimated from it, scatter as if they had
-    ``1 / spread`` as many samples (spread = 1 + 2 sum rho_k^2, 1 for white noise): the
-    margin above 1 grows with sqrt(spread)."""
-    return 1.0 + (ratio - 1.0) * math.sqrt(max(d.get("spread", 1.0), 1.0))
+    ``1 / spread`` as many samples (spread = 1 + 2 sum rho_k^2, 1 for white noise)."""
+    return math.sqrt(max(d.get("spread", 1.0), 1.0))
+
+
+def _widened(ratio: float, d: dict) -> float:
+    """A ratio threshold set for white noise, its margin above 1 times ``_spread_scale``."""
+    return 1.0 + (ratio - 1.0) * _spread_scale(d)
 
 
 def _discrepancies(st, models, opts) -> list:
@@ -1400,14 +1408,11 @@ def _fine_polish(prob, cand, base, opts, num_err: dict):
                f"{worst:.2f}x noise at the fitting step)")
     for m in prob.models:
         _refine(m, HOLDOUT_REFINE)
-    for m in prob.models:   # the floor's numerical part at the finer step: a quarter or less
-        m.floor = {n: np.sqrt(m.sigma[n] ** 2 + (m.num_err[n] / HOLDOUT_REFINE) ** 2)
-                   for n in m.names}
+        m.use_numerical_error(1.0 / HOLDOUT_REFINE)   # at the finer step: a quarter or less
     pol = _polish(prob, cand, base, opts, max_nfev=opts.max_nfev)
     if pol is None or not pol["explains"]:
         return None
     pol["ci"] = pol.get("ci") or cand.get("ci")
-    pol["fine_polish"] = True
     return pol
 
 
@@ -1420,8 +1425,7 @@ def _explains(st, opts) -> bool:
     channel whose noise is correlated (``_widened``; white noise: as stated)."""
     for ch in st["channels"]:
         for d in ch.values():
-            tol_hold = 2.5 / math.sqrt(2.0 * max(d.get("n_hold", 1), 1))
-            tol_hold *= math.sqrt(max(d.get("spread", 1.0), 1.0))
+            tol_hold = 2.5 / math.sqrt(2.0 * max(d.get("n_hold", 1), 1)) * _spread_scale(d)
             limit = _widened(opts.explained_ratio, d)
             if d["ratio_trim"] > limit or d["holdout_ratio_trim"] > limit + tol_hold:
                 return False

@@ -35,7 +35,7 @@ import numpy as np
 
 from .calibrate import Options, calibrate
 from .effects import CATALOGUE
-from .runs_generator import NoiseModel, effect_gap, generate_run, generated_noise
+from .runs_generator import CLEAN, NoiseModel, effect_gap, generate_run, generated_noise
 
 COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
                             "compression": {"max_compression": 0.035, "speed": 0.035}}}
@@ -43,9 +43,6 @@ DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
 HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
 DROP = {"scenario": {"type": "drop_test", "duration": 0.8}}
 SLIP = {"scenario": {"type": "combined_slip", "duration": 1.5}}
-
-# the same run without noise, bias, ADC steps or jitter: what a perfect model predicts
-CLEAN = NoiseModel(scale=0.0, bias=False, quantization=False, jitter_std=0.0, clock_zero=0.0)
 
 # (label, scenario document, hidden catalogue effects, outside-catalogue change)
 CASES = [

@@ -78,6 +78,10 @@ class NoiseModel:
     clock_zero: float | None = None  # stamp of t = 0 (default: a random epoch-like value)
 
 
+# no noise, bias, ADC steps or jitter: the run a perfect model of the set-up predicts
+CLEAN = NoiseModel(scale=0.0, bias=False, quantization=False, jitter_std=0.0, clock_zero=0.0)
+
+
 def _doc(scenario) -> dict:
     if isinstance(scenario, dict):
         return copy.deepcopy(scenario)
@@ -208,9 +212,8 @@ def generated_noise(run, noise: NoiseModel | None = None) -> dict:
 
 def effect_gap(scenario, effects: dict, sensors=None, duration=None) -> dict:
     """RMS difference (per channel, sensor units) the effect makes, noise-free: its 'gap'."""
-    quiet = NoiseModel(scale=0.0, bias=False, quantization=False, jitter_std=0.0, clock_zero=0.0)
-    with_e, _ = generate_run(scenario, effects, 0, quiet, 1.0, 4e-4, sensors, duration=duration)
-    without, _ = generate_run(scenario, {}, 0, quiet, 1.0, 4e-4, sensors, duration=duration)
+    with_e, _ = generate_run(scenario, effects, 0, CLEAN, 1.0, 4e-4, sensors, duration=duration)
+    without, _ = generate_run(scenario, {}, 0, CLEAN, 1.0, 4e-4, sensors, duration=duration)
     out = {}
     for k, c in with_e.channels.items():
         d = c.values - without.channels[k].values
