@@ -7,10 +7,17 @@ import math
 import numpy as np
 import pytest
 
-from slipsole_calibration import calibrate as cal
+from slipsole_calibration import noise
+from slipsole_calibration.calibrate import main
 from slipsole_calibration.effects import CATALOGUE
 from slipsole_calibration.measured import (MeasuredRunError, read_csv_run, read_run, write_bag_run,
-                                   write_csv_run)
+                                           write_csv_run)
+from slipsole_calibration.fit import FitPool, FitTask
+from slipsole_calibration.options import Options
+from slipsole_calibration.problem import Problem, Spec
+from slipsole_calibration.report import Report
+from slipsole_calibration.run_model import RunModel
+from slipsole_calibration.workflow import calibrate
 from slipsole_sim.scenarios import package_share
 from slipsole_sim.params import SoleParams, load_sole_params
 from slipsole_sim.physics import effects as fx
@@ -20,6 +27,7 @@ from slipsole_sim.scenarios import load_scenario, scenario_from_dict
 
 HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
 DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
+DROP = {"scenario": {"type": "drop_test", "duration": 0.8}}
 COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
                             "compression": {"max_compression": 0.035, "speed": 0.035}}}
 QUIET = NoiseModel(scale=0.0, bias=False, quantization=False, jitter_std=0.0, clock_zero=0.0)
@@ -108,7 +116,7 @@ def test_noise_floor_of_white_noise_on_a_signal():
     rng = np.random.default_rng(1)
     t = np.arange(2000) / 1000.0
     signal = 300.0 * np.clip(1 - (t - 0.5) / 0.6, 0, 1) ** 2 + 20 * np.sin(2 * np.pi * 3 * t)
-    est = cal.noise_floor(signal + rng.normal(0, 0.5, t.size))
+    est = noise.noise_floor(signal + rng.normal(0, 0.5, t.size))
     assert est == pytest.approx(0.5, rel=0.08)
 
 
@@ -128,7 +136,7 @@ def test_noise_floor_on_a_drop_test_with_few_quiet_windows():
     """The 0.25 N noise of a bouncing, ringing plate force: the estimate is not pulled up by
     the many windows of signal (the previous estimator read 0.30-0.34 N here)."""
     t = np.arange(800) / 1000.0
-    est = [cal.noise_floor(_bounces(t) + np.random.default_rng(s).normal(0, 0.25, t.size))
+    est = [noise.noise_floor(_bounces(t) + np.random.default_rng(s).normal(0, 0.25, t.size))
            for s in range(10)]
     assert np.mean(est) == pytest.approx(0.25, rel=0.05)
     assert max(est) < 0.25 * 1.15 and min(est) > 0.25 * 0.85
@@ -145,8 +153,8 @@ def test_noise_floor_of_filtered_noise():
     est, rho = [], []
     for s in range(10):
         e = sps.sosfilt(sos, np.random.default_rng(s).normal(0, 1, t.size + 300))[300:] / gain
-        est.append(cal.noise_floor(curve + e))
-        rho.append(cal.noise_estimate(curve + e)[1][1:4])
+        est.append(noise.noise_floor(curve + e))
+        rho.append(noise.noise_estimate(curve + e)[1][1:4])
     assert np.mean(est) == pytest.approx(1.0, rel=0.1)
     # its autocorrelation too (what the evidence is discounted by), against a long realization;
     # measured: 0.895/0.651/0.394 against 0.886/0.621/0.344 (the curve leaks a little into
@@ -154,7 +162,7 @@ def test_noise_floor_of_filtered_noise():
     long = sps.sosfilt(sos, np.random.default_rng(99).normal(0, 1, 200_000))[500:]
     ref = [np.mean(long[:-k] * long[k:]) / np.mean(long * long) for k in (1, 2, 3)]
     assert np.mean(rho, axis=0) == pytest.approx(ref, abs=0.06)
-    assert cal.noise_estimate(np.random.default_rng(5).normal(0, 1, 1500))[1][1:].max() == 0.0
+    assert noise.noise_estimate(np.random.default_rng(5).normal(0, 1, 1500))[1][1:].max() == 0.0
 
 
 def test_noise_floor_leaves_out_constant_windows():
@@ -162,8 +170,8 @@ def test_noise_floor_leaves_out_constant_windows():
     the windows that do vary; an all-constant channel has none (0)."""
     rng = np.random.default_rng(4)
     v = np.r_[np.zeros(600), rng.normal(0, 0.3, 600)]
-    assert cal.noise_floor(v) == pytest.approx(0.3, rel=0.1)
-    assert cal.noise_floor(np.full(500, 2.0)) == 0.0
+    assert noise.noise_floor(v) == pytest.approx(0.3, rel=0.1)
+    assert noise.noise_floor(np.full(500, 2.0)) == 0.0
 
 
 def test_noise_floor_is_at_least_the_adc_step():
@@ -172,10 +180,10 @@ def test_noise_floor_is_at_least_the_adc_step():
     t = np.arange(2000) / 1000.0
     ramp = 50.0 * t
     v = np.round(ramp + np.random.default_rng(0).normal(0, 0.05, t.size))
-    assert cal.adc_step(v) == 1.0
-    assert cal.adc_step(v * 1e-3) == pytest.approx(1e-3)    # after a unit conversion
+    assert noise.adc_step(v) == 1.0
+    assert noise.adc_step(v * 1e-3) == pytest.approx(1e-3)    # after a unit conversion
     assert np.std(v - ramp) == pytest.approx(0.29, abs=0.01)
-    assert cal.noise_floor(v) == pytest.approx(1.0 / math.sqrt(12.0), rel=0.03)
+    assert noise.noise_floor(v) == pytest.approx(1.0 / math.sqrt(12.0), rel=0.03)
 
 
 # ---------------------------------------------------------------- measured-run I/O
@@ -194,6 +202,29 @@ def test_bag_round_trip(delay_run, tmp_path, storage):
     for k, c in delay_run.channels.items():
         assert np.allclose(back.channels[k].values, c.values)
         assert np.max(np.abs(back.channels[k].stamps - c.stamps)) < 1e-6
+
+
+def test_bag_of_a_measured_run_is_read_by_rosbags(tmp_path):
+    """write_bag_run writes with the project's BagWriter; rosbags' own reader (AnyReader, the
+    definitions stored in the bag, no slipsole type registered) reads every sample back,
+    slipsole_msgs/ValveCommand included."""
+    from rosbags.highlevel import AnyReader
+    run, _ = generate_run(DEFLATION, {}, seed=2, duration=0.3)
+    assert run.valve_commands
+    write_bag_run(run, tmp_path / "bag")
+    got = {}
+    with AnyReader([tmp_path / "bag"]) as r:
+        for conn, _ts, raw in r.messages():
+            got.setdefault(conn.topic, []).append(r.deserialize(raw, conn.msgtype))
+    for topic, ch in (("force_plate", "force_plate.force_z"), ("bladder_2/pressure", "pressure.p2")):
+        c = run.channels[ch]
+        vals = [m.wrench.force.z if topic == "force_plate" else m.fluid_pressure
+                for m in got[topic]]
+        assert np.array_equal(vals, c.values), topic
+        t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in got[topic]])
+        assert np.max(np.abs(t - run.time_zero - c.stamps)) < 1e-6
+    assert [(m.bladder_mask, m.open) for m in got["valve_command"]] == \
+        [(mask, opn) for _t, mask, opn in run.valve_commands]
 
 
 def test_csv_round_trip_and_unit_conversion(tmp_path):
@@ -226,24 +257,24 @@ def test_csv_errors_name_the_cause(tmp_path):
 
 # ---------------------------------------------------------------- bad input
 def _codes(rep):
-    return {d["code"] for d in rep["diagnoses"]}
+    return {d.code for d in rep.diagnoses}
 
 
 def test_wrong_rig_is_diagnosed_not_fitted():
     run, _ = generate_run(HORIZONTAL, {}, seed=4)
     run.scenario_doc["scenario"] = {"type": "drop_test", "duration": 1.0}
-    rep = cal.calibrate([run], [], cal.Options(progress=False))
-    assert rep["verdict"] == "bad_input" and "wrong_rig" in _codes(rep)
-    assert "effects" not in rep or rep["effects"] == []
+    rep = calibrate([run], [], Options(progress=False))
+    assert rep.verdict == "bad_input" and "wrong_rig" in _codes(rep)
+    assert rep.effects == []
 
 
 def test_missing_channel_is_diagnosed():
     run, _ = generate_run(HORIZONTAL, {}, seed=4)
     run.channels = {k: c for k, c in run.channels.items() if not k.startswith("load_cell")}
     run.channels = {k: c for k, c in run.channels.items() if k != "force_plate.force_x"}
-    rep = cal.calibrate([run], [], cal.Options(progress=False))
-    assert rep["verdict"] == "bad_input" and "missing_channel" in _codes(rep)
-    assert "load_cell.force_x" in rep["diagnoses"][0]["message"]
+    rep = calibrate([run], [], Options(progress=False))
+    assert rep.verdict == "bad_input" and "missing_channel" in _codes(rep)
+    assert "load_cell.force_x" in rep.diagnoses[0].message
 
 
 def test_units_off_by_1000_are_diagnosed():
@@ -251,17 +282,17 @@ def test_units_off_by_1000_are_diagnosed():
     for k, c in run.channels.items():
         if k.startswith("pressure"):
             c.values = c.values / 1000.0  # kPa written as Pa
-    rep = cal.calibrate([run], [], cal.Options(progress=False))
-    assert rep["verdict"] == "bad_input" and "units" in _codes(rep)
-    assert "1000" in rep["diagnoses"][0]["message"]
+    rep = calibrate([run], [], Options(progress=False))
+    assert rep.verdict == "bad_input" and "units" in _codes(rep)
+    assert "1000" in rep.diagnoses[0].message
 
 
 def test_clipped_sensor_is_diagnosed():
     run, _ = generate_run(HORIZONTAL, {}, seed=6)
     c = run.channels["force_plate.force_z"]
     c.values = np.minimum(c.values, 1500.0)  # a plate amplifier range of 1.5 kN
-    rep = cal.calibrate([run], [], cal.Options(progress=False))
-    assert rep["verdict"] == "bad_input" and "clipped" in _codes(rep)
+    rep = calibrate([run], [], Options(progress=False))
+    assert rep.verdict == "bad_input" and "clipped" in _codes(rep)
 
 
 # ---------------------------------------------------------------- outputs and CLI
@@ -269,7 +300,7 @@ def test_cli_on_a_csv_run_writes_report_and_loadable_parameters(tmp_path):
     run, _ = generate_run(DEFLATION, {"valve_manifold_loss": {"minor_loss_coefficient": 25.0}},
                           seed=7)
     write_csv_run(run, tmp_path / "run")
-    rc = cal.main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"])
+    rc = main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"])
     assert rc == 0
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     for key in ("verdict", "effects", "rms_before", "rms_after", "holdout_rms_before",
@@ -286,16 +317,41 @@ def test_cli_on_a_csv_run_writes_report_and_loadable_parameters(tmp_path):
     sc = load_scenario(tmp_path / "out" / "calibrated_scenario.yaml")
     assert sc.setup.params.valves.minor_loss_coefficient == sole.valves.minor_loss_coefficient
     assert rep["rms_after"]["force_plate.force_z"] < 0.1 * rep["rms_before"]["force_plate.force_z"]
+    # report.json is the Report's plain data: read back, it gives the same document
+    assert Report.from_dict(rep).to_dict() == rep
 
 
 def test_cli_bad_input_exits_2(tmp_path):
     run, _ = generate_run(HORIZONTAL, {}, seed=8)
     run.scenario_doc["scenario"] = {"type": "drop_test", "duration": 1.0}
     write_csv_run(run, tmp_path / "run")
-    rc = cal.main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"])
+    rc = main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"])
     assert rc == 2
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["verdict"] == "bad_input" and rep["diagnoses"]
+
+
+def test_fit_pool_workers_fit_what_they_are_sent():
+    """FitPool sends each task with its problem: two workers give what one process gives, in
+    the order asked, whatever they fitted before (no state kept between tasks)."""
+    run, _ = generate_run(DROP, {"rig_compliance": {"frequency": 20.0, "damping_ratio": 0.1}},
+                          seed=3, duration=0.15)
+    opts = Options(progress=False, grid_points=4, max_nfev=2, n_starts=1)
+    prob = Problem([RunModel(run, opts)], opts)
+    # one fitted to the end, one pruned after its grid (no improvement on a cost of 0)
+    tasks = [FitTask(Spec([("rig_compliance", None)]), np.zeros(1)),
+             FitTask(Spec([("viscous_friction", None)]), np.zeros(1), None, 0.0)]
+
+    def plain(r):
+        return {k: v for k, v in r.items() if k != "seconds"}
+    serial = [plain(r) for r in FitPool(1).fit(prob, tasks)]
+    with FitPool(2) as pool:
+        parallel = [plain(r) for r in pool.fit(prob, tasks)]
+        reverse = [plain(r) for r in pool.fit(prob, tasks[::-1])]
+    assert serial == parallel == reverse[::-1]
+    assert [r["key"] for r in serial] == ["rig_compliance", "viscous_friction"]
+    assert not serial[0]["failed"] and len(serial[0]["x"]) == 3   # 2 parameters + 1 offset
+    assert not serial[0]["pruned"] and serial[1]["pruned"]
 
 
 def test_effect_gap_is_zero_without_effect_and_positive_with_it():

@@ -7,7 +7,8 @@ catalogue. Sizes are the thesis' discrepancies where it gives one (docs/calibrat
 """
 import pytest
 
-from slipsole_calibration.calibrate import Options, calibrate
+from slipsole_calibration.options import Options
+from slipsole_calibration.workflow import calibrate
 from slipsole_calibration.runs_generator import generate_run
 
 COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
@@ -42,40 +43,40 @@ def _cal(doc, effects, seed, holdout=True, **kw):
 def test_names_each_catalogue_effect_and_recovers_it(name):
     doc, true = CASES[name]
     rep = _cal(doc, {name: true}, seed=11)
-    assert rep["verdict"] == "explained", rep.get("closest_candidate")
-    assert [e["name"] for e in rep["effects"]] == [name]
-    e = rep["effects"][0]
+    assert rep.verdict == "explained", rep.closest_candidate
+    assert [e.name for e in rep.effects] == [name]
+    e = rep.effects[0]
     if name == "sensor_delay":
-        assert e["sensor"] == "load_cell"
-    for p in e["fitted"]:
-        assert e["parameters"][p] == pytest.approx(true[p], rel=0.05), p
-        lo, hi = e["ci"][p]
-        assert lo <= e["parameters"][p] <= hi
+        assert e.sensor == "load_cell"
+    for p in e.fitted:
+        assert e.parameters[p] == pytest.approx(true[p], rel=0.05), p
+        lo, hi = e.ci[p]
+        assert lo <= e.parameters[p] <= hi
     # the gap shrinks to the floor on the held-out run too
-    for ch, after in rep["holdout_ratio_after"].items():
+    for ch, after in rep.holdout_ratio_after.items():
         assert after <= 1.1 + 0.15, ch
-    worst = max(rep["ratio_before"].values())
-    assert worst > 1.15 and max(rep["ratio_after"].values()) <= 1.1
+    worst = max(rep.ratio_before.values())
+    assert worst > 1.15 and max(rep.ratio_after.values()) <= 1.1
 
 
 @pytest.mark.parametrize("doc", [COMPRESSION, DEFLATION, HORIZONTAL, DROP],
                          ids=["compression", "deflation", "horizontal", "drop"])
 def test_no_effect_names_nothing(doc):
     rep = _cal(doc, {}, seed=21, holdout=False)
-    assert rep["verdict"] == "no_discrepancy"
-    assert rep["effects"] == []
+    assert rep.verdict == "no_discrepancy"
+    assert rep.effects == []
 
 
 def test_two_effects_are_named_one_after_the_other():
     effects = {"impact_cof_rise": CASES["impact_cof_rise"][1],
                "sensor_delay": CASES["sensor_delay"][1]}
     rep = _cal(HORIZONTAL, effects, seed=31, holdout=False)
-    assert rep["verdict"] == "explained"
-    assert sorted(e["name"] for e in rep["effects"]) == ["impact_cof_rise", "sensor_delay"]
-    d = next(e for e in rep["effects"] if e["name"] == "sensor_delay")
-    assert d["parameters"]["delay"] == pytest.approx(0.006, rel=0.05)
-    r = next(e for e in rep["effects"] if e["name"] == "impact_cof_rise")
-    assert r["parameters"]["rise"] == pytest.approx(0.1, rel=0.05)
+    assert rep.verdict == "explained"
+    assert sorted(e.name for e in rep.effects) == ["impact_cof_rise", "sensor_delay"]
+    d = next(e for e in rep.effects if e.name == "sensor_delay")
+    assert d.parameters["delay"] == pytest.approx(0.006, rel=0.05)
+    r = next(e for e in rep.effects if e.name == "impact_cof_rise")
+    assert r.parameters["rise"] == pytest.approx(0.1, rel=0.05)
 
 
 def test_confounded_pair_is_flagged():
@@ -86,10 +87,10 @@ def test_confounded_pair_is_flagged():
         keep = c.stamps >= 0.15
         c.stamps, c.values = c.stamps[keep], c.values[keep]
     rep = calibrate([run], [], Options(progress=False))
-    assert rep["verdict"] == "explained"
-    names = {rep["effects"][0]["name"]} | set(rep.get("confounded_with", []))
+    assert rep.verdict == "explained"
+    names = {rep.effects[0].name} | set(rep.confounded_with or [])
     assert {"viscous_friction", "rubber_shear"} <= names
-    assert any("cannot be told apart" in w for w in rep["warnings"])
+    assert any("cannot be told apart" in w for w in rep.warnings)
 
 
 @pytest.mark.parametrize("doc,outside", [(DROP, "heavier_drop_mass"),
@@ -97,17 +98,17 @@ def test_confounded_pair_is_flagged():
                          ids=["heavier_drop_mass", "faster_valves"])
 def test_effect_outside_the_catalogue_is_unexplained(doc, outside):
     rep = _cal(doc, {}, seed=51, holdout=False, outside=outside)
-    assert rep["verdict"] == "unexplained"
-    assert rep["effects"] == []
+    assert rep.verdict == "unexplained"
+    assert rep.effects == []
 
 
 # ------------------------------------------------------------------ coloured (filtered) noise
 def test_filtered_noise_widens_the_margins_by_its_correlation():
     """_widened: the white-noise margin times sqrt(1 + 2 sum rho^2) (hand values)."""
-    from slipsole_calibration.calibrate import _widened
-    assert _widened(1.10, {"spread": 1.0}) == pytest.approx(1.10)
-    assert _widened(1.10, {"spread": 4.0}) == pytest.approx(1.20)
-    assert _widened(1.6, {}) == pytest.approx(1.6)
+    from slipsole_calibration.criteria import widened
+    assert widened(1.10, {"spread": 1.0}) == pytest.approx(1.10)
+    assert widened(1.10, {"spread": 4.0}) == pytest.approx(1.20)
+    assert widened(1.6, {}) == pytest.approx(1.6)
 
 
 @pytest.mark.parametrize("effects", [{}, {"sensor_delay": CASES["sensor_delay"][1]}],
@@ -121,8 +122,8 @@ def test_noise_through_a_100_hz_filter(effects):
     noise = NoiseModel(noise_cutoff_hz=100.0)
     rep = _cal(HORIZONTAL, effects, seed=0, noise=noise)
     if not effects:
-        assert rep["verdict"] == "no_discrepancy"
+        assert rep.verdict == "no_discrepancy"
         return
-    assert rep["verdict"] == "explained"
-    assert [e["name"] for e in rep["effects"]] == ["sensor_delay"]
-    assert rep["effects"][0]["parameters"]["delay"] == pytest.approx(0.006, rel=0.05)
+    assert rep.verdict == "explained"
+    assert [e.name for e in rep.effects] == ["sensor_delay"]
+    assert rep.effects[0].parameters["delay"] == pytest.approx(0.006, rel=0.05)

@@ -6,8 +6,10 @@ import pytest
 import yaml
 
 from rosutil import NodeProcess, Probe
-from slipsole_calibration import calibrate as cal
+from slipsole_calibration.calibrate import main
 from slipsole_calibration.measured import write_csv_run
+from slipsole_calibration.options import Options
+from slipsole_calibration.workflow import calibrate
 from slipsole_calibration.runs_generator import generate_run
 from slipsole_sim.scenarios import package_share
 
@@ -16,7 +18,7 @@ DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
 
 
 def _opts():
-    return cal.Options(progress=False)
+    return Options(progress=False)
 
 
 def test_several_runs_are_fitted_jointly():
@@ -24,24 +26,24 @@ def test_several_runs_are_fitted_jointly():
     5 %, with a narrower interval than one run alone, and brings both runs' gaps down."""
     delay = {"sensor_delay": {"sensor": "load_cell", "delay": 0.006}}
     runs = [generate_run(HORIZONTAL, delay, seed)[0] for seed in (21, 22)]
-    joint = cal.calibrate(runs, [], _opts())
-    assert joint["verdict"] == "explained"
-    assert [e["name"] for e in joint["effects"]] == ["sensor_delay"]
-    e = joint["effects"][0]
-    assert e["parameters"]["delay"] == pytest.approx(0.006, rel=0.05)
+    joint = calibrate(runs, [], _opts())
+    assert joint.verdict == "explained"
+    assert [e.name for e in joint.effects] == ["sensor_delay"]
+    e = joint.effects[0]
+    assert e.parameters["delay"] == pytest.approx(0.006, rel=0.05)
     # the same candidate on the first run alone (only it: the comparison is of its interval)
-    alone = cal.calibrate(runs[:1], [], cal.Options(progress=False, effects=("sensor_delay",)))
-    assert [x["name"] for x in alone["effects"]] == ["sensor_delay"]
+    alone = calibrate(runs[:1], [], Options(progress=False, effects=("sensor_delay",)))
+    assert [x.name for x in alone.effects] == ["sensor_delay"]
 
     def width(rep):
-        lo, hi = rep["effects"][0]["ci"]["delay"]
+        lo, hi = rep.effects[0].ci["delay"]
         return hi - lo
     assert width(joint) < width(alone)
     # every channel of the joint fit is brought down, the load cell's far below its start
-    for k, before in joint["rms_before"].items():
-        assert joint["rms_after"][k] <= before * 1.001
-    lc = [k for k in joint["rms_before"] if k.endswith("load_cell.force_x")]
-    assert lc and all(joint["rms_after"][k] < 0.1 * joint["rms_before"][k] for k in lc)
+    for k, before in joint.rms_before.items():
+        assert joint.rms_after[k] <= before * 1.001
+    lc = [k for k in joint.rms_before if k.endswith("load_cell.force_x")]
+    assert lc and all(joint.rms_after[k] < 0.1 * joint.rms_before[k] for k in lc)
 
 
 def test_gait_run_as_measured_run():
@@ -50,12 +52,12 @@ def test_gait_run_as_measured_run():
     run, _ = generate_run(doc, {"viscous_friction": {"viscous": 0.1}}, 3)
     assert {c.split(".")[0] for c in run.channels} == {"wrench", "pressure", "imu_accel",
                                                        "imu_gyro"}
-    rep = cal.calibrate([run], [], _opts())
-    assert rep["verdict"] == "explained"
-    assert [e["name"] for e in rep["effects"]] == ["viscous_friction"]
-    assert rep["effects"][0]["parameters"]["viscous"] == pytest.approx(0.1, rel=0.05)
+    rep = calibrate([run], [], _opts())
+    assert rep.verdict == "explained"
+    assert [e.name for e in rep.effects] == ["viscous_friction"]
+    assert rep.effects[0].parameters["viscous"] == pytest.approx(0.1, rel=0.05)
     base, _ = generate_run(doc, {}, 4)
-    assert cal.calibrate([base], [], _opts())["verdict"] == "no_discrepancy"
+    assert calibrate([base], [], _opts()).verdict == "no_discrepancy"
 
 
 def test_plant_node_loads_the_calibrated_parameters(ros_domain, tmp_path):
@@ -67,7 +69,7 @@ def test_plant_node_loads_the_calibrated_parameters(ros_domain, tmp_path):
     run, _ = generate_run(DEFLATION, {"valve_manifold_loss": {"minor_loss_coefficient": 25.0}},
                           seed=31)
     write_csv_run(run, tmp_path / "run")
-    assert cal.main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    assert main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"]) == 0
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert [e["name"] for e in rep["effects"]] == ["valve_manifold_loss"]
     fitted = rep["effects"][0]["parameters"]["minor_loss_coefficient"]

@@ -33,9 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from slipsole_calibration.calibrate import Options, calibrate
+from slipsole_calibration.options import Options
 from slipsole_calibration.effects import CATALOGUE
 from slipsole_calibration.runs_generator import CLEAN, NoiseModel, effect_gap, generate_run, generated_noise
+from slipsole_calibration.workflow import calibrate
 
 COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
                             "compression": {"max_compression": 0.035, "speed": 0.035}}}
@@ -97,7 +98,7 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
                 run, _ = generate_run(doc, effects, seed, noise, outside=outside)
                 hold, _ = generate_run(doc, effects, seed + 1000, noise, outside=outside)
                 t1 = time.perf_counter()
-                rep = calibrate([run], [hold], Options(workers=workers, progress=False))
+                rep = calibrate([run], [hold], Options(workers=workers, progress=False)).to_dict()
                 dt = time.perf_counter() - t1
                 named = _named(rep)
                 row = {"case": label, "rig": doc["scenario"]["type"], "seed": seed,

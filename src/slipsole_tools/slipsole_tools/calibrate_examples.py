@@ -16,9 +16,11 @@ import time
 from pathlib import Path
 
 from slipsole_sim import evaluation as ev
-from slipsole_calibration.calibrate import Options, calibrate, write_outputs
 from slipsole_calibration.measured import read_run, write_bag_run, write_csv_run
+from slipsole_calibration.options import Options
+from slipsole_calibration.outputs import write_outputs
 from slipsole_calibration.runs_generator import generate_run
+from slipsole_calibration.workflow import calibrate
 from slipsole_sim.scenarios import load_yaml, package_share
 
 EXAMPLES = [
@@ -61,9 +63,10 @@ def run_examples(out: Path, seed: int = 100) -> dict:
         runs = [read_run(paths[0])]
         hold = [read_run(paths[1])]
         t0 = time.perf_counter()
-        rep = calibrate(runs, hold, Options())
+        report = calibrate(runs, hold, Options())
         secs = time.perf_counter() - t0
-        write_outputs(rep, runs, d / "calibration")
+        write_outputs(report, runs, d / "calibration")
+        rep = report.to_dict()
         row = {"thesis": ex["thesis"], "format": ex["format"], "hidden": ex["effects"],
                "verdict": rep["verdict"],
                "named": [{"name": e["name"], "sensor": e.get("sensor"),
