@@ -4,8 +4,8 @@ A measured run is a scenario file (the set-up, docs/scenarios.md, plus an option
 ``measurement:`` section) and the recorded channels. The formats are documented in
 docs/measured-runs.md; in short:
 
-* **bag** (rosbag2, mcap or sqlite3, read with ``rosbags``): standard messages on the topics of
-  docs/graph.md -- ``force_plate``, ``load_cell`` and ``ground_wrench`` as
+* **bag** (rosbag2, mcap or sqlite3, read and written with ``slipsole_bags.bagio``): standard
+  messages on the topics of docs/graph.md -- ``force_plate``, ``load_cell`` and ``ground_wrench`` as
   geometry_msgs/WrenchStamped, ``bladder_<i>/pressure`` as sensor_msgs/FluidPressure, ``imu``
   as sensor_msgs/Imu, ``valve_command`` as slipsole_msgs/ValveCommand; any namespace (topics
   are matched by their last name components), or names given in ``measurement.topics``.
@@ -31,6 +31,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from slipsole_bags import qos as bag_qos
+from slipsole_bags.bagio import BagReader, BagWriter
+from slipsole_bags.types import TypeRegistry
 from slipsole_sim.params import ParameterError, load_yaml
 from slipsole_sim.scenarios import Scenario, scenario_from_dict
 
@@ -281,35 +284,17 @@ DEFAULT_TOPICS = {  # sensor -> topic (relative; matched by suffix)
 }
 
 
-def _valve_msgdef() -> str:
-    here = Path(__file__).resolve()
-    for cand in (here.parents[2] / "slipsole_msgs" / "msg" / "ValveCommand.msg",):
-        if cand.is_file():
-            return cand.read_text()
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        p = Path(get_package_share_directory("slipsole_msgs")) / "msg" / "ValveCommand.msg"
-        return p.read_text()
-    except Exception:  # noqa: BLE001 - not installed: the minimal definition
-        return ("std_msgs/Header header\nuint32 sequence\nuint8 bladder_mask\nbool open\n"
-                "string reason\n")
-
-
-def typestore():
-    """The rosbags Jazzy typestore with slipsole_msgs/msg/ValveCommand registered."""
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    ts.register(get_types_from_msg(_valve_msgdef(), "slipsole_msgs/msg/ValveCommand"))
-    return ts
-
-
-def _stamp(msg, log_ns) -> float:
-    h = getattr(msg, "header", None)
-    if h is not None:
-        s = h.stamp.sec + 1e-9 * h.stamp.nanosec
-        if s != 0.0:
-            return s
-    return log_ns * 1e-9
+# the numeric fields each message type is read for (``BagReader.columns``)
+_BAG_FIELDS = {
+    "geometry_msgs/msg/WrenchStamped": ["header.stamp", "wrench"],
+    "sensor_msgs/msg/FluidPressure": ["header.stamp", "fluid_pressure"],
+    "sensor_msgs/msg/Imu": ["header.stamp", "linear_acceleration", "angular_velocity",
+                            "orientation", "orientation_covariance"],
+    "slipsole_msgs/msg/ValveCommand": ["header.stamp", "bladder_mask", "open"],
+}
+_WRENCH_FIELDS = {"force_plate": ("force_x", "force_y", "force_z"),
+                  "load_cell": ("force_x", "force_z"),
+                  "wrench": SENSOR_FIELDS["wrench"][0]}
 
 
 def _match(topic: str, wanted: str) -> bool:
@@ -318,9 +303,38 @@ def _match(topic: str, wanted: str) -> bool:
     return t == w or t.endswith("/" + w)
 
 
+def _bag_source(topic: str, typ: str, topics: dict) -> str | None:
+    """What a bag topic records: a sensor (force_plate, load_cell, wrench, imu), a bladder's
+    pressure (pressure.p<i>), the valve commands (valve_command), or None (not read)."""
+    if typ == "geometry_msgs/msg/WrenchStamped":
+        for sensor in ("force_plate", "load_cell", "wrench"):
+            if _match(topic, topics[sensor]):
+                return sensor
+    elif typ == "sensor_msgs/msg/FluidPressure":
+        m = re.search(r"bladder_(\d+)/pressure$", topic.strip("/"))
+        if m:
+            return f"pressure.p{m.group(1)}"
+    elif typ == "sensor_msgs/msg/Imu":
+        if _match(topic, topics["imu"]):
+            return "imu"
+    elif typ == "slipsole_msgs/msg/ValveCommand":
+        if _match(topic, topics["valve_command"]):
+            return "valve_command"
+    return None
+
+
+def _stamps(cols) -> np.ndarray:
+    """Sample times (s): header.stamp, the receive time where the header stamp is zero."""
+    s = cols.stamp()
+    return np.where(s != 0.0, s, cols.log_time * 1e-9)
+
+
 def read_bag_run(bag, scenario_path) -> MeasuredRun:
-    """Read a rosbag2 bag (folder or .mcap/.db3 file) of standard messages plus its scenario."""
-    from rosbags.highlevel import AnyReader
+    """Read a rosbag2 bag (folder or .mcap/.db3 file) of standard messages plus its scenario.
+
+    Read with the project's ``slipsole_bags.bagio.BagReader`` (types from
+    ``slipsole_bags.types``), column-wise; what the reader reports about the bag (damage,
+    undecodable topics) is kept in the run's notes."""
     bag = Path(bag)
     if not bag.exists():
         raise MeasuredRunError(str(bag), "no such bag")
@@ -334,96 +348,100 @@ def read_bag_run(bag, scenario_path) -> MeasuredRun:
     doc = _scenario_doc(scenario_path)
     topics = dict(DEFAULT_TOPICS)
     topics.update((doc.get("measurement") or {}).get("topics") or {})
-    paths = [bag] if bag.is_dir() or bag.suffix in (".mcap", ".db3") else [bag]
-    ts = typestore()
+    try:
+        reader = BagReader(bag)
+    except Exception as exc:  # noqa: BLE001 - a bag that cannot be opened at all
+        raise MeasuredRunError(str(bag), f"cannot open bag: {exc}") from None
+    notes = []
+    with reader:
+        # the topics read, in the order the bag declares them
+        wanted = {}
+        for t in reader.topics.values():
+            what = _bag_source(t.name, t.type, topics)
+            if what is not None:
+                wanted[t.name] = what
+        cols = reader.columns(list(wanted), fields={n: _BAG_FIELDS[t.type]
+                                                    for t in reader.topics.values()
+                                                    for n in [t.name] if n in wanted})
+        notes += [f"bag: {p.text}" for p in reader.problems if p.severity in ("error", "warning")]
+    # {key: [(first log time, topic order, stamps, log times, values)]}
     series: dict = {}
     commands = []
-    notes = []
-    try:
-        reader = AnyReader(paths, default_typestore=ts)
-        reader.open()
-    except Exception as exc:  # noqa: BLE001 - rosbags raises its own types
-        raise MeasuredRunError(str(bag), f"cannot open bag: {exc}") from None
-    try:
-        conns = []
-        for c in reader.connections:
-            conns.append(c)
-        for conn, log_ns, raw in reader.messages(connections=conns):
-            typ = conn.msgtype
-            if typ not in ("geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/FluidPressure",
-                           "sensor_msgs/msg/Imu", "slipsole_msgs/msg/ValveCommand"):
-                continue
-            try:
-                msg = reader.deserialize(raw, typ)
-            except Exception as exc:  # noqa: BLE001
-                notes.append(f"{conn.topic}: undecodable message ({exc})")
-                continue
-            t = _stamp(msg, log_ns)
-            topic = conn.topic
-            if typ == "geometry_msgs/msg/WrenchStamped":
-                f, q = msg.wrench.force, msg.wrench.torque
-                if _match(topic, topics["force_plate"]):
-                    series.setdefault("force_plate", []).append((t, f.x, f.y, f.z))
-                elif _match(topic, topics["load_cell"]):
-                    series.setdefault("load_cell", []).append((t, f.x, f.z))
-                elif _match(topic, topics["wrench"]):
-                    series.setdefault("wrench", []).append((t, f.x, f.y, f.z, q.x, q.y, q.z))
-            elif typ == "sensor_msgs/msg/FluidPressure":
-                m = re.search(r"bladder_(\d+)/pressure$", topic.strip("/"))
-                if m:
-                    series.setdefault(f"pressure.p{m.group(1)}", []).append(
-                        (t, msg.fluid_pressure))
-            elif typ == "sensor_msgs/msg/Imu":
-                if _match(topic, topics["imu"]):
-                    a, w, o = msg.linear_acceleration, msg.angular_velocity, msg.orientation
-                    series.setdefault("imu_accel", []).append((t, a.x, a.y, a.z))
-                    series.setdefault("imu_gyro", []).append((t, w.x, w.y, w.z))
-                    if msg.orientation_covariance[0] != -1.0:
-                        # pitch about y of the quaternion (REP 103)
-                        sp = 2.0 * (o.w * o.y - o.z * o.x)
-                        series.setdefault("imu_orientation", []).append(
-                            (t, math.asin(max(-1.0, min(1.0, sp)))))
-            elif _match(topic, topics["valve_command"]):
-                commands.append((t, int(msg.bladder_mask), bool(msg.open)))
-    finally:
-        reader.close()
+    for order, (name, c) in enumerate(cols.items()):
+        what = wanted.get(name)
+        if what is None or len(c) == 0:
+            continue
+        t = _stamps(c)
+        lt = c.log_time
+        first = (int(lt[0]), order)
+        if what in _WRENCH_FIELDS:
+            f = [c.num(f"wrench.force.{a}") for a in "xyz"]
+            q = [c.num(f"wrench.torque.{a}") for a in "xyz"]
+            vals = {"force_plate": f, "load_cell": [f[0], f[2]], "wrench": f + q}[what]
+            series.setdefault(what, []).append((first, t, lt, np.column_stack(vals)))
+        elif what.startswith("pressure."):
+            series.setdefault(what, []).append((first, t, lt, c.num("fluid_pressure")[:, None]))
+        elif what == "imu":
+            acc = np.column_stack([c.num(f"linear_acceleration.{a}") for a in "xyz"])
+            gyr = np.column_stack([c.num(f"angular_velocity.{a}") for a in "xyz"])
+            series.setdefault("imu_accel", []).append((first, t, lt, acc))
+            series.setdefault("imu_gyro", []).append((first, t, lt, gyr))
+            has = c.num("orientation_covariance")[:, 0] != -1.0
+            if has.any():
+                w, x, y, z = (c.num(f"orientation.{a}")[has] for a in "wxyz")
+                # pitch about y of the quaternion (REP 103)
+                pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+                series.setdefault("imu_orientation", []).append(
+                    ((int(lt[has][0]), order), t[has], lt[has], pitch[:, None]))
+        else:
+            commands += [(float(tt), int(m), bool(o)) for tt, m, o in
+                         zip(t, c.num("bladder_mask"), c.num("open"))]
     raw_ch = {}
-    for key, rows in series.items():
-        a = np.array(sorted(rows, key=lambda r: r[0]), dtype=float)
+    # channels in the order the bag first has them; samples by stamp (ties: receive time)
+    for key, parts in sorted(series.items(), key=lambda kv: min(p[0] for p in kv[1])):
+        t = np.concatenate([p[1] for p in parts])
+        lt = np.concatenate([p[2] for p in parts])
+        v = np.concatenate([p[3] for p in parts])
+        idx = np.lexsort((lt, t))
+        t, v = t[idx], v[idx]
         if key.startswith("pressure."):
             fld = key.split(".", 1)[1]
-            raw_ch[key] = Channel("pressure", fld, "Pa", a[:, 0], a[:, 1])
+            raw_ch[key] = Channel("pressure", fld, "Pa", t, v[:, 0].copy())
             continue
-        fields = {"force_plate": ("force_x", "force_y", "force_z"),
-                  "load_cell": ("force_x", "force_z"),
-                  "wrench": SENSOR_FIELDS["wrench"][0],
-                  "imu_accel": SENSOR_FIELDS["imu_accel"][0],
-                  "imu_gyro": SENSOR_FIELDS["imu_gyro"][0],
-                  "imu_orientation": ("pitch",)}[key]
-        for j, fld in enumerate(fields, start=1):
-            raw_ch[f"{key}.{fld}"] = Channel(key, fld, _expected_unit(key, fld), a[:, 0].copy(),
-                                             a[:, j].copy())
+        fields = _WRENCH_FIELDS.get(key) or {"imu_accel": SENSOR_FIELDS["imu_accel"][0],
+                                             "imu_gyro": SENSOR_FIELDS["imu_gyro"][0],
+                                             "imu_orientation": ("pitch",)}[key]
+        for j, fld in enumerate(fields):
+            raw_ch[f"{key}.{fld}"] = Channel(key, fld, _expected_unit(key, fld), t.copy(),
+                                             v[:, j].copy())
     return _finish(doc, raw_ch, commands, str(bag), "bag", notes)
+
+
+def _sensor_qos() -> list:
+    """Sensor-data QoS as rosbag2 stores a publisher's offer (best effort, keep last 5)."""
+    p = bag_qos.default_profile(5)
+    p["reliability"] = "best_effort"
+    return [p]
 
 
 def write_bag_run(run: MeasuredRun, path, storage: str = "mcap") -> Path:
     """Write a measured run as a rosbag2 bag (topics of DEFAULT_TOPICS) plus scenario.yaml.
 
-    ``path`` is the bag folder (must not exist); scenario.yaml is written inside it."""
-    from rosbags.rosbag2 import StoragePlugin, Writer
+    ``path`` is the bag folder (must not exist); scenario.yaml is written inside it. Written
+    with ``slipsole_bags.bagio.BagWriter``: a version 9 bag with the message definitions and
+    type hashes stored, readable by rosbag2 and by rosbags."""
     path = Path(path)
-    ts = typestore()
-    T = ts.types
-    Header = T["std_msgs/msg/Header"]
-    Time = T["builtin_interfaces/msg/Time"]
-    Vector3 = T["geometry_msgs/msg/Vector3"]
-    Wrench = T["geometry_msgs/msg/Wrench"]
-    WrenchStamped = T["geometry_msgs/msg/WrenchStamped"]
-    FluidPressure = T["sensor_msgs/msg/FluidPressure"]
-    Imu = T["sensor_msgs/msg/Imu"]
-    Quaternion = T["geometry_msgs/msg/Quaternion"]
-    ValveCommand = T["slipsole_msgs/msg/ValveCommand"]
-    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    reg = TypeRegistry()
+    T = reg.message_class
+    Header = T("std_msgs/msg/Header")
+    Time = T("builtin_interfaces/msg/Time")
+    Vector3 = T("geometry_msgs/msg/Vector3")
+    Wrench = T("geometry_msgs/msg/Wrench")
+    WrenchStamped = T("geometry_msgs/msg/WrenchStamped")
+    FluidPressure = T("sensor_msgs/msg/FluidPressure")
+    Imu = T("sensor_msgs/msg/Imu")
+    Quaternion = T("geometry_msgs/msg/Quaternion")
+    ValveCommand = T("slipsole_msgs/msg/ValveCommand")
     msgs = []  # (stamp_ns, topic, type, msg)
 
     def hdr(t, frame):
@@ -490,12 +508,15 @@ def write_bag_run(run: MeasuredRun, path, storage: str = "mcap") -> Path:
         msgs.append((int(round((t + tz) * 1e9)), "valve_command",
                      "slipsole_msgs/msg/ValveCommand", m))
     msgs.sort(key=lambda x: x[0])
-    with Writer(path, version=9, storage_plugin=plugin) as w:
-        conns = {}
+    with BagWriter(path, storage) as w:
+        ids = {}
         for stamp, topic, typ, m in msgs:
-            if topic not in conns:
-                conns[topic] = w.add_connection(topic, typ, typestore=ts)
-            w.write(conns[topic], stamp, ts.serialize_cdr(m, typ))
+            if topic not in ids:
+                msgdef, rihs = reg.msgdef(typ)
+                ids[topic] = w.add_topic(topic, typ, msgdef=msgdef, type_hash=rihs,
+                                         qos=_sensor_qos() if topic != "valve_command"
+                                         else [bag_qos.default_profile()])
+            w.write(ids[topic], stamp, reg.encode(typ, m))
     (path / "scenario.yaml").write_text(yaml.safe_dump(run.scenario_doc, sort_keys=False))
     return path
 

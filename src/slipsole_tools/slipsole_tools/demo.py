@@ -122,27 +122,17 @@ class _TruthResult:
 
 
 def read_bag(bag: str) -> dict:
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    """The demo's topics of a recorded run: {topic: [decoded messages]} (slipsole_bags reader,
+    the project's one type registration)."""
+    from slipsole_bags.bagio import BagReader
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    msgdir = Path(package_share("..", "..", "slipsole_msgs", "msg"))
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        msgdir = Path(get_package_share_directory("slipsole_msgs")) / "msg"
-    except Exception:  # noqa: BLE001
-        pass
-    types = {}
-    for f in sorted(msgdir.glob("*.msg")):
-        types.update(get_types_from_msg(f.read_text(), f"slipsole_msgs/msg/{f.stem}"))
-    store.register(types)
     want = {"truth", "slip_state", "valve_command", "valve_state", "ground_wrench",
             "friction_impulse"}
     out = {k: [] for k in want}
-    with AnyReader([Path(bag)], default_typestore=store) as r:
-        conns = [c for c in r.connections if c.topic.lstrip("/") in want]
-        for c, ts, raw in r.messages(connections=conns):
-            out[c.topic.lstrip("/")].append(r.deserialize(raw, c.msgtype))
+    with BagReader(bag) as r:
+        topics = [t.name for t in r.topics.values() if t.name.lstrip("/") in want]
+        for msg, obj in r.decoded(topics):
+            out[msg.topic.lstrip("/")].append(obj)
     return out
 
 
