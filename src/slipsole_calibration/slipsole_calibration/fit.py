@@ -19,6 +19,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.stats import qmc
 
+from .effects import CATALOGUE
 from .problem import Problem, Spec, free_params, soft_l1
 
 
@@ -64,8 +65,21 @@ class FitPool:
         if self._executor is None:
             self._executor = ProcessPoolExecutor(max_workers=self.workers,
                                                  mp_context=mp.get_context("fork"))
-        futures = [self._executor.submit(fit_task, prob, t) for t in tasks]
-        return [f.result() for f in futures]
+        # the longest first, so that no worker is left with a long fit at the end (the
+        # results are independent of the order: each task is fitted on its own copy)
+        order = sorted(range(len(tasks)), key=lambda i: -expected_cost(tasks[i].spec))
+        futures = {i: self._executor.submit(fit_task, prob, tasks[i]) for i in order}
+        return [futures[i].result() for i in range(len(tasks))]
+
+
+def expected_cost(spec: Spec) -> float:
+    """A rough cost of fitting ``spec``: simulations grow with the free plant parameters; a
+    sensor effect needs none (the plant's simulation is shared)."""
+    cost = 0.0
+    for name, _sensor in spec.effects:
+        eff = CATALOGUE[name]
+        cost += 1.0 + len(eff.fitted) if eff.kind == "plant" else 0.1
+    return cost
 
 
 def fit_task(prob: Problem, task: FitTask) -> dict:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections import OrderedDict
 
 import numpy as np
 
@@ -26,6 +27,8 @@ from slipsole_sim.sensors import SENSOR_NAMES, last_sample_index, sample_all, se
 # the held-out runs (and a refit where the fitting step's numerical error is sizeable) are
 # simulated with 1/4 of the fitting step (``RunModel.refine``)
 HOLDOUT_REFINE = 4
+# simulations a RunModel keeps (``RunModel.simulate``)
+SIM_CACHE = 4
 
 def measured_setup(run: MeasuredRun):
     """(scenario, set-up to simulate) of a measured run: its recorded valve commands replace
@@ -115,26 +118,33 @@ class RunModel:
         self.last_meas_floor = dict(self.sigma)
         self.bias_mask = {}
         self.fit_dt = self.setup.params.integrator.dt
-        self._cache_key = None
-        self._cache = None
+        # the last few simulations by plant effects: a finite-difference Jacobian perturbs
+        # the effect parameters one by one and then the time offsets, which need the
+        # unperturbed simulation again
+        self._cache: OrderedDict = OrderedDict()
         self._by_name = None
         self.refined = 1  # the fitting step divided by this (``refine``)
         self.labels = None
 
     # ------------------------------------------------------------ simulation
     def simulate(self, plant_effects: tuple):
-        """Truth of the set-up with ((name, {param: value}), ...) plant effects on (cached)."""
+        """Truth of the set-up with ((name, {param: value}), ...) plant effects on (cached:
+        the last ``SIM_CACHE`` distinct ones; the simulation is deterministic)."""
         key = tuple((n, tuple(sorted(v.items()))) for n, v in plant_effects)
-        if key == self._cache_key:
-            return self._cache
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            return hit
         setup = copy.deepcopy(self.setup)
         for name, vals in plant_effects:
             CATALOGUE[name].apply(setup.params, vals)
         truth = Plant(setup).run()
         if not np.all(np.isfinite(truth.data)):
             truth = None  # the candidate's parameters make the model blow up
-        self._cache_key, self._cache = key, (truth, setup)
-        return self._cache
+        self._cache[key] = (truth, setup)
+        while len(self._cache) > SIM_CACHE:
+            self._cache.popitem(last=False)
+        return self._cache[key]
 
     def predict(self, truth, setup, offset: float, delays: dict) -> dict:
         """Model samples at the measured samples: {channel: array} (sensor units).
@@ -242,7 +252,7 @@ class RunModel:
             # refine the fitting step once
             p.dt = p.dt / 2.0
             p.record_interval = p.dt
-            self._cache_key = None
+            self._cache.clear()
         self.use_numerical_error()
         self.fit_dt = self.setup.params.integrator.dt
         return out
@@ -299,13 +309,13 @@ class RunModel:
         p = self.setup.params.integrator
         p.dt = p.dt / factor
         p.record_interval = p.dt
-        self._cache_key = None
+        self._cache.clear()
         self.refined = factor
 
     def __getstate__(self):
         # what a fitting worker gets (``fit.FitPool``): the simulation cache is left behind
         state = dict(self.__dict__)
-        state["_cache_key"] = state["_cache"] = None
+        state["_cache"] = OrderedDict()
         return state
 
     def _shifted(self, pred, name, ms):
