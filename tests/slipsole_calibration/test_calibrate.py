@@ -227,6 +227,36 @@ def test_bag_of_a_measured_run_is_read_by_rosbags(tmp_path):
         [(mask, opn) for _t, mask, opn in run.valve_commands]
 
 
+def test_bag_topics_in_any_namespace_and_receive_time_without_stamp(tmp_path):
+    """A lab's bag: the plate under a namespace, header stamps left at zero (the receive time
+    is the sample time then), and a topic of another type that is not read."""
+    from slipsole_bags.bagio import BagWriter
+    from slipsole_bags.types import TypeRegistry
+    reg = TypeRegistry()
+    T = reg.message_class
+    W, V = T("geometry_msgs/msg/WrenchStamped"), T("geometry_msgs/msg/Vector3")
+    with BagWriter(tmp_path / "bag") as w:
+        plate = w.add_topic("/lab/rig1/force_plate", "geometry_msgs/msg/WrenchStamped",
+                            msgdef=reg.msgdef("geometry_msgs/msg/WrenchStamped")[0])
+        other = w.add_topic("/lab/rig1/force_plate_temperature", "std_msgs/msg/Float64")
+        for k in range(5):
+            m = W(header=T("std_msgs/msg/Header")(stamp=T("builtin_interfaces/msg/Time")(
+                sec=0, nanosec=0), frame_id=""), wrench=T("geometry_msgs/msg/Wrench")(
+                force=V(x=0.0, y=0.0, z=100.0 + k), torque=V(x=0.0, y=0.0, z=0.0)))
+            w.write(plate, 5_000_000_000 + k * 1_000_000,
+                    reg.encode("geometry_msgs/msg/WrenchStamped", m))
+            w.write(other, 5_000_000_000 + k * 1_000_000,
+                    reg.encode("std_msgs/msg/Float64", T("std_msgs/msg/Float64")(data=20.0)))
+    (tmp_path / "bag" / "scenario.yaml").write_text("scenario: {type: drop_test}\n")
+    run = read_run(tmp_path / "bag")
+    assert set(run.channels) == {"force_plate.force_x", "force_plate.force_y",
+                                 "force_plate.force_z"}
+    c = run.channels["force_plate.force_z"]
+    assert run.time_zero == pytest.approx(5.0)
+    assert np.allclose(c.stamps, [0.0, 0.001, 0.002, 0.003, 0.004], atol=1e-9)
+    assert list(c.values) == [100.0, 101.0, 102.0, 103.0, 104.0]
+
+
 def test_csv_round_trip_and_unit_conversion(tmp_path):
     run, _ = generate_run(DEFLATION, {}, seed=2, sensors=("pressure",))
     write_csv_run(run, tmp_path / "csv")
@@ -296,13 +326,10 @@ def test_clipped_sensor_is_diagnosed():
 
 
 # ---------------------------------------------------------------- outputs and CLI
-def test_cli_on_a_csv_run_writes_report_and_loadable_parameters(tmp_path):
-    run, _ = generate_run(DEFLATION, {"valve_manifold_loss": {"minor_loss_coefficient": 25.0}},
-                          seed=7)
-    write_csv_run(run, tmp_path / "run")
-    rc = main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"])
+def test_cli_on_a_csv_run_writes_report_and_loadable_parameters(calibrated_deflation):
+    rc, out = calibrated_deflation   # `calibrate RUN --out OUT` on a CSV run (conftest.py)
     assert rc == 0
-    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    rep = json.loads((out / "report.json").read_text())
     for key in ("verdict", "effects", "rms_before", "rms_after", "holdout_rms_before",
                 "holdout_rms_after", "noise_floor"):
         assert key in rep
@@ -311,10 +338,10 @@ def test_cli_on_a_csv_run_writes_report_and_loadable_parameters(tmp_path):
     e = rep["effects"][0]
     lo, hi = e["ci"]["minor_loss_coefficient"]
     assert lo <= e["parameters"]["minor_loss_coefficient"] <= hi
-    assert (tmp_path / "out" / "overlay.png").stat().st_size > 10000
-    sole = load_sole_params(tmp_path / "out" / "calibrated_sole.yaml")
+    assert (out / "overlay.png").stat().st_size > 10000
+    sole = load_sole_params(out / "calibrated_sole.yaml")
     assert sole.valves.minor_loss_coefficient == pytest.approx(25.0, rel=0.05)
-    sc = load_scenario(tmp_path / "out" / "calibrated_scenario.yaml")
+    sc = load_scenario(out / "calibrated_scenario.yaml")
     assert sc.setup.params.valves.minor_loss_coefficient == sole.valves.minor_loss_coefficient
     assert rep["rms_after"]["force_plate.force_z"] < 0.1 * rep["rms_before"]["force_plate.force_z"]
     # report.json is the Report's plain data: read back, it gives the same document
@@ -329,6 +356,9 @@ def test_cli_bad_input_exits_2(tmp_path):
     assert rc == 2
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     assert rep["verdict"] == "bad_input" and rep["diagnoses"]
+    assert Report.from_dict(rep).to_dict() == rep   # only the verdict, diagnoses, runs
+    assert set(rep) == {"verdict", "effects", "warnings", "diagnoses", "runs", "holdout_runs",
+                        "files"}
 
 
 def test_fit_pool_workers_fit_what_they_are_sent():

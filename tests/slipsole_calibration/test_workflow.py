@@ -6,15 +6,12 @@ import pytest
 import yaml
 
 from rosutil import NodeProcess, Probe
-from slipsole_calibration.calibrate import main
-from slipsole_calibration.measured import write_csv_run
 from slipsole_calibration.options import Options
 from slipsole_calibration.workflow import calibrate
 from slipsole_calibration.runs_generator import generate_run
 from slipsole_sim.scenarios import package_share
 
 HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
-DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
 
 
 def _opts():
@@ -60,17 +57,16 @@ def test_gait_run_as_measured_run():
     assert calibrate([base], [], _opts()).verdict == "no_discrepancy"
 
 
-def test_plant_node_loads_the_calibrated_parameters(ros_domain, tmp_path):
+@pytest.mark.system
+def test_plant_node_loads_the_calibrated_parameters(ros_domain, tmp_path, calibrated_deflation):
     """calibrate writes calibrated_sole.yaml; sole_plant started with it as its params file
     simulates with the named effect switched on at the fitted value."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from slipsole_msgs.msg import RunSummary
-    run, _ = generate_run(DEFLATION, {"valve_manifold_loss": {"minor_loss_coefficient": 25.0}},
-                          seed=31)
-    write_csv_run(run, tmp_path / "run")
-    assert main([str(tmp_path / "run"), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    rc, out = calibrated_deflation   # `calibrate RUN --out OUT` on a CSV run (conftest.py)
+    assert rc == 0
+    rep = json.loads((out / "report.json").read_text())
     assert [e["name"] for e in rep["effects"]] == ["valve_manifold_loss"]
     fitted = rep["effects"][0]["parameters"]["minor_loss_coefficient"]
     scen = tmp_path / "standing.yaml"
@@ -82,7 +78,7 @@ def test_plant_node_loads_the_calibrated_parameters(ros_domain, tmp_path):
     with Probe() as probe:
         box = probe.collect(RunSummary, summary, qos)
         node = NodeProcess("slipsole_sim", "sole_plant", log_dir=tmp_path, ros_args=[
-            "--params-file", str(tmp_path / "out" / "calibrated_sole.yaml"),
+            "--params-file", str(out / "calibrated_sole.yaml"),
             "-p", f"scenario:={scen}", "-p", f"wait_for_subscribers:=[{summary}]",
             "-p", "exit_when_done:=true", "-p", "real_time_factor:=0.0"]).start()
         probe.wait(lambda: box or not node.alive(), 30.0, "run summary")

@@ -355,14 +355,13 @@ def read_bag_run(bag, scenario_path) -> MeasuredRun:
     notes = []
     with reader:
         # the topics read, in the order the bag declares them
-        wanted = {}
+        wanted, fields = {}, {}
         for t in reader.topics.values():
             what = _bag_source(t.name, t.type, topics)
             if what is not None:
                 wanted[t.name] = what
-        cols = reader.columns(list(wanted), fields={n: _BAG_FIELDS[t.type]
-                                                    for t in reader.topics.values()
-                                                    for n in [t.name] if n in wanted})
+                fields[t.name] = _BAG_FIELDS[t.type]
+        cols = reader.columns(list(wanted), fields=fields)
         notes += [f"bag: {p.text}" for p in reader.problems if p.severity in ("error", "warning")]
     # {key: [(first log time, topic order, stamps, log times, values)]}
     series: dict = {}
