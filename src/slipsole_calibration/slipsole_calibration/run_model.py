@@ -263,23 +263,28 @@ class RunModel:
             self.floor[n] = np.sqrt(self.sigma[n] ** 2 + (share * self.num_err[n]) ** 2)
 
     def coarse_offset(self, truth, setup, delays: dict | None = None) -> float:
-        """Time offset by cross-correlation: integer-sample shifts of the sim, best fit."""
+        """Time offset by cross-correlation: integer-sample shifts of the sim, best fit.
+
+        Each shift d (a sample of the fastest channel) costs the sum over channels of the
+        squared residual (bias removed) over the floor; the first least costly shift wins."""
         pred0 = self.predict(truth, setup, 0.0, delays or {})
         rmax = max(self.rate.values())
+        shifts = range(-int(self.max_off * rmax), int(self.max_off * rmax) + 1)
+        cost = np.zeros(len(shifts))
+        for n in self.names:
+            rate = self.rate[self.channels_by_name[n].sensor]
+            # shifting the model by d: sample k - ms of the offset-0 prediction
+            ms = [int(round((m / rmax) * rate)) for m in shifts]
+            uniq = sorted(set(ms))
+            rows = np.vstack([self._shifted(pred0[n], n, k) for k in uniq])
+            r = self.meas[n] - rows
+            r = r - np.mean(r, axis=1, keepdims=True)
+            per = np.sum((r / self.floor[n]) ** 2, axis=1)  # row-wise: as one row at a time
+            cost += per[np.searchsorted(uniq, ms)]
         best = (math.inf, 0.0)
-        for m in range(-int(self.max_off * rmax), int(self.max_off * rmax) + 1):
-            d = m / rmax
-            cost = 0.0
-            for n in self.names:
-                s = self.channels_by_name[n].sensor
-                ms = int(round(d * self.rate[s]))
-                # shifting the model by d: sample k - ms of the offset-0 prediction
-                y = self._shifted(pred0[n], n, ms)
-                r = self.meas[n] - y
-                r = r - np.mean(r)
-                cost += float(np.sum((r / self.floor[n]) ** 2))
-            if cost < best[0]:
-                best = (cost, d)
+        for m, c in zip(shifts, cost):
+            if c < best[0]:
+                best = (float(c), m / rmax)
         return best[1]
 
     def spec_noise(self, name: str) -> float:
