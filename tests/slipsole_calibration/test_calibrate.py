@@ -216,7 +216,8 @@ def test_bag_of_a_measured_run_is_read_by_rosbags(tmp_path):
     with AnyReader([tmp_path / "bag"]) as r:
         for conn, _ts, raw in r.messages():
             got.setdefault(conn.topic, []).append(r.deserialize(raw, conn.msgtype))
-    for topic, ch in (("force_plate", "force_plate.force_z"), ("bladder_2/pressure", "pressure.p2")):
+    for topic, ch in (("force_plate", "force_plate.force_z"),
+                      ("bladder_2/pressure", "pressure.p2")):
         c = run.channels[ch]
         vals = [m.wrench.force.z if topic == "force_plate" else m.fluid_pressure
                 for m in got[topic]]
@@ -326,9 +327,10 @@ def test_clipped_sensor_is_diagnosed():
 
 
 # ---------------------------------------------------------------- outputs and CLI
+@pytest.mark.slow
 def test_cli_on_a_csv_run_writes_report_and_loadable_parameters(calibrated_deflation):
-    rc, out = calibrated_deflation   # `calibrate RUN --out OUT` on a CSV run (conftest.py)
-    assert rc == 0
+    out = calibrated_deflation.out   # `calibrate RUN --holdout H --out OUT` on CSV (conftest)
+    assert calibrated_deflation.rc == 0
     rep = json.loads((out / "report.json").read_text())
     for key in ("verdict", "effects", "rms_before", "rms_after", "holdout_rms_before",
                 "holdout_rms_after", "noise_floor"):
@@ -391,11 +393,14 @@ def test_effect_gap_is_zero_without_effect_and_positive_with_it():
     assert g1["force_plate.force_z"] > 0.3  # N
 
 
+@pytest.mark.slow
 def test_bench_returns_the_confusion_matrix(tmp_path):
     from slipsole_tools.calibrate_bench import bench_calibrate
-    cases = [("sensor_delay", HORIZONTAL,
+    short = {"scenario": {"type": "horizontal_force", "duration": 0.6,
+                          "horizontal_force": {"spike_start": 0.25}}}
+    cases = [("sensor_delay", short,
               {"sensor_delay": {"sensor": "load_cell", "delay": 0.006}}, None),
-             ("none", COMPRESSION, {}, None)]
+             ("none", DROP, {}, None)]
     res = bench_calibrate(seeds=(0,), noise_scales=(1.0,), cases=cases, progress=False,
                           out=tmp_path / "calibrate.json")
     assert res["confusion"] == {"sensor_delay": {"sensor_delay": 1},

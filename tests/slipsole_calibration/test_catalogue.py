@@ -5,16 +5,27 @@ Each run is simulated with the effect hidden, at dt / 6 with datasheet noise, bi
 quantization and jitter (runs_generator); the workflow runs on the base model with the whole
 catalogue. Sizes are the thesis' discrepancies where it gives one (docs/calibration.md).
 """
+import json
+
 import pytest
 
 from slipsole_calibration.options import Options
+from slipsole_calibration.report import Report
 from slipsole_calibration.workflow import calibrate
 from slipsole_calibration.runs_generator import generate_run
 
-COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
-                            "compression": {"max_compression": 0.035, "speed": 0.035}}}
-DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
-HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
+# The rigs of the benchmark (calibrate_bench), shortened where the verdicts and the recovered
+# values do not depend on the length: the compression pushed at 70 mm/s (1 s instead of 2),
+# the deflation ended 0.6 s after the valves open (1.2 s), the horizontal test's spike at
+# 0.25 s and 0.6 s long (1 s). The combined slip stays 1.3 s (cut at 1.0 s the viscous rise
+# is left unexplained), and the filtered-noise runs are the benchmark's own (HORIZONTAL_BENCH:
+# at 0.6 s both verdicts change).
+COMPRESSION = {"scenario": {"type": "compression", "duration": 1.0,
+                            "compression": {"max_compression": 0.035, "speed": 0.07}}}
+DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.0}}
+HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 0.6,
+                           "horizontal_force": {"spike_start": 0.25}}}
+HORIZONTAL_BENCH = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
 DROP = {"scenario": {"type": "drop_test", "duration": 0.8}}
 SLIP = {"scenario": {"type": "combined_slip", "duration": 1.3}}
 
@@ -39,10 +50,18 @@ def _cal(doc, effects, seed, holdout=True, **kw):
     return calibrate([run], hold, Options(progress=False))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(CASES))
-def test_names_each_catalogue_effect_and_recovers_it(name):
+def test_names_each_catalogue_effect_and_recovers_it(name, request):
     doc, true = CASES[name]
-    rep = _cal(doc, {name: true}, seed=11)
+    if name == "valve_manifold_loss":
+        # this case is the one the CLI test calibrates (through CSV files, conftest.py): its
+        # report.json, read back, is the report
+        cli = request.getfixturevalue("calibrated_deflation")
+        assert (cli.doc, cli.effects, cli.seed) == (doc, {name: true}, 11)
+        rep = Report.from_dict(json.loads((cli.out / "report.json").read_text()))
+    else:
+        rep = _cal(doc, {name: true}, seed=11)
     assert rep.verdict == "explained", rep.closest_candidate
     assert [e.name for e in rep.effects] == [name]
     e = rep.effects[0]
@@ -59,6 +78,7 @@ def test_names_each_catalogue_effect_and_recovers_it(name):
     assert worst > 1.15 and max(rep.ratio_after.values()) <= 1.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("doc", [COMPRESSION, DEFLATION, HORIZONTAL, DROP],
                          ids=["compression", "deflation", "horizontal", "drop"])
 def test_no_effect_names_nothing(doc):
@@ -67,6 +87,7 @@ def test_no_effect_names_nothing(doc):
     assert rep.effects == []
 
 
+@pytest.mark.slow
 def test_two_effects_are_named_one_after_the_other():
     effects = {"impact_cof_rise": CASES["impact_cof_rise"][1],
                "sensor_delay": CASES["sensor_delay"][1]}
@@ -79,6 +100,7 @@ def test_two_effects_are_named_one_after_the_other():
     assert r.parameters["rise"] == pytest.approx(0.1, rel=0.05)
 
 
+@pytest.mark.slow
 def test_confounded_pair_is_flagged():
     # at constant sliding speed, seen only after the first 150 ms, a viscous rise and a
     # fast rubber-shear build-up both add a COF proportional to the normal force
@@ -93,6 +115,7 @@ def test_confounded_pair_is_flagged():
     assert any("cannot be told apart" in w for w in rep.warnings)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("doc,outside", [(DROP, "heavier_drop_mass"),
                                          (DEFLATION, "faster_valves")],
                          ids=["heavier_drop_mass", "faster_valves"])
@@ -111,6 +134,7 @@ def test_filtered_noise_widens_the_margins_by_its_correlation():
     assert widened(1.6, {}) == pytest.approx(1.6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("effects", [{}, {"sensor_delay": CASES["sensor_delay"][1]}],
                          ids=["no_effect", "sensor_delay"])
 def test_noise_through_a_100_hz_filter(effects):
@@ -120,7 +144,7 @@ def test_noise_through_a_100_hz_filter(effects):
     called 'unexplained' (and six of the nine effects were not named there)."""
     from slipsole_calibration.runs_generator import NoiseModel
     noise = NoiseModel(noise_cutoff_hz=100.0)
-    rep = _cal(HORIZONTAL, effects, seed=0, noise=noise)
+    rep = _cal(HORIZONTAL_BENCH, effects, seed=0, noise=noise)
     if not effects:
         assert rep.verdict == "no_discrepancy"
         return

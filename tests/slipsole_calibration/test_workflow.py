@@ -11,13 +11,16 @@ from slipsole_calibration.workflow import calibrate
 from slipsole_calibration.runs_generator import generate_run
 from slipsole_sim.scenarios import package_share
 
-HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
+# the horizontal-force rig with its spike at 0.25 s, 0.6 s long (test_catalogue.py)
+HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 0.6,
+                           "horizontal_force": {"spike_start": 0.25}}}
 
 
 def _opts():
     return Options(progress=False)
 
 
+@pytest.mark.slow
 def test_several_runs_are_fitted_jointly():
     """Two runs of one rig share the effect's parameter: the joint fit names it once, within
     5 %, with a narrower interval than one run alone, and brings both runs' gaps down."""
@@ -43,6 +46,7 @@ def test_several_runs_are_fitted_jointly():
     assert lc and all(joint.rms_after[k] < 0.1 * joint.rms_before[k] for k in lc)
 
 
+@pytest.mark.slow
 def test_gait_run_as_measured_run():
     """A gait step (gait.py) recorded by the sole's own sensors, with a viscous rise hidden."""
     doc = yaml.safe_load(open(package_share("scenarios", "gait_contaminated.yaml")))
@@ -58,14 +62,15 @@ def test_gait_run_as_measured_run():
 
 
 @pytest.mark.system
+@pytest.mark.slow  # it reads a full calibration (conftest.calibrated_deflation)
 def test_plant_node_loads_the_calibrated_parameters(ros_domain, tmp_path, calibrated_deflation):
     """calibrate writes calibrated_sole.yaml; sole_plant started with it as its params file
     simulates with the named effect switched on at the fitted value."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     from slipsole_msgs.msg import RunSummary
-    rc, out = calibrated_deflation   # `calibrate RUN --out OUT` on a CSV run (conftest.py)
-    assert rc == 0
+    out = calibrated_deflation.out   # `calibrate RUN --holdout H --out OUT` on CSV (conftest)
+    assert calibrated_deflation.rc == 0
     rep = json.loads((out / "report.json").read_text())
     assert [e["name"] for e in rep["effects"]] == ["valve_manifold_loss"]
     fitted = rep["effects"][0]["parameters"]["minor_loss_coefficient"]
