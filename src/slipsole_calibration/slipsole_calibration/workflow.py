@@ -114,16 +114,11 @@ def _align_baseline(models, runs, hmodels, holdout, opts):
     diagnose the run against it. Returns (offsets of the fitted runs, diagnoses)."""
     offsets0 = []
     diags = []
-    for m, r in zip(models, runs):
+    for k, (m, r) in enumerate(zip(models + hmodels, runs + holdout)):
         truth, setup = m.simulate(())
         d0 = m.coarse_offset(truth, setup)
-        offsets0.append(d0)
-        pred = m.predict(truth, setup, d0, {})
-        m.labels = m.phase_of_samples(truth, setup)
-        diags += diagnose(r, m, pred) or match_check(m, pred, opts)
-    for m, r in zip(hmodels, holdout):
-        truth, setup = m.simulate(())
-        d0 = m.coarse_offset(truth, setup)
+        if k < len(models):
+            offsets0.append(d0)
         pred = m.predict(truth, setup, d0, {})
         m.labels = m.phase_of_samples(truth, setup)
         diags += diagnose(r, m, pred) or match_check(m, pred, opts)
