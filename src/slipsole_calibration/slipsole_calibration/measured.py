@@ -4,8 +4,8 @@ A measured run is a scenario file (the set-up, docs/scenarios.md, plus an option
 ``measurement:`` section) and the recorded channels. The formats are documented in
 docs/measured-runs.md; in short:
 
-* **bag** (rosbag2, mcap or sqlite3, read with ``rosbags``): standard messages on the topics of
-  docs/graph.md -- ``force_plate``, ``load_cell`` and ``ground_wrench`` as
+* **bag** (rosbag2, mcap or sqlite3, read and written with ``slipsole_bags.bagio``): standard
+  messages on the topics of docs/graph.md -- ``force_plate``, ``load_cell`` and ``ground_wrench`` as
   geometry_msgs/WrenchStamped, ``bladder_<i>/pressure`` as sensor_msgs/FluidPressure, ``imu``
   as sensor_msgs/Imu, ``valve_command`` as slipsole_msgs/ValveCommand; any namespace (topics
   are matched by their last name components), or names given in ``measurement.topics``.
@@ -19,6 +19,7 @@ Every channel is named ``<sensor>.<field>`` with the sensor and field names of
 converted to SI on reading, with stamps in scenario time (t = 0 is the scenario's start; see
 ``measurement.time_zero``).
 """
+
 from __future__ import annotations
 
 import copy
@@ -31,6 +32,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from slipsole_bags import qos as bag_qos
+from slipsole_bags.bagio import BagReader, BagWriter
+from slipsole_bags.types import TypeRegistry
 from slipsole_sim.params import ParameterError, load_yaml
 from slipsole_sim.scenarios import Scenario, scenario_from_dict
 
@@ -44,18 +48,46 @@ SENSOR_FIELDS = {
     "imu_orientation": (("pitch",), "rad"),
     "pressure": (tuple(f"p{i}" for i in range(16)), "Pa"),
 }
-SI_UNIT = {"N": "N", "N m": "N m", "Pa": "Pa", "m/s^2": "m/s^2", "rad/s": "rad/s", "rad": "rad",
-           "m/m": "m/m"}
+SI_UNIT = {
+    "N": "N",
+    "N m": "N m",
+    "Pa": "Pa",
+    "m/s^2": "m/s^2",
+    "rad/s": "rad/s",
+    "rad": "rad",
+    "m/m": "m/m",
+}
 UNIT_FACTORS = {
-    "N": ("N", 1.0), "kN": ("N", 1e3), "mN": ("N", 1e-3), "lbf": ("N", 4.4482216152605),
-    "N m": ("N m", 1.0), "Nm": ("N m", 1.0), "N*m": ("N m", 1.0), "N.m": ("N m", 1.0),
-    "Pa": ("Pa", 1.0), "kPa": ("Pa", 1e3), "hPa": ("Pa", 1e2), "MPa": ("Pa", 1e6),
-    "bar": ("Pa", 1e5), "mbar": ("Pa", 1e2), "psi": ("Pa", 6894.757293168),
-    "m/s^2": ("m/s^2", 1.0), "m/s2": ("m/s^2", 1.0), "g": ("m/s^2", 9.80665),
-    "rad/s": ("rad/s", 1.0), "deg/s": ("rad/s", math.pi / 180.0), "dps": ("rad/s", math.pi / 180),
-    "rad": ("rad", 1.0), "deg": ("rad", math.pi / 180.0),
-    "m/m": ("m/m", 1.0), "strain": ("m/m", 1.0), "ustrain": ("m/m", 1e-6),
-    "s": ("s", 1.0), "ms": ("s", 1e-3), "us": ("s", 1e-6), "ns": ("s", 1e-9),
+    "N": ("N", 1.0),
+    "kN": ("N", 1e3),
+    "mN": ("N", 1e-3),
+    "lbf": ("N", 4.4482216152605),
+    "N m": ("N m", 1.0),
+    "Nm": ("N m", 1.0),
+    "N*m": ("N m", 1.0),
+    "N.m": ("N m", 1.0),
+    "Pa": ("Pa", 1.0),
+    "kPa": ("Pa", 1e3),
+    "hPa": ("Pa", 1e2),
+    "MPa": ("Pa", 1e6),
+    "bar": ("Pa", 1e5),
+    "mbar": ("Pa", 1e2),
+    "psi": ("Pa", 6894.757293168),
+    "m/s^2": ("m/s^2", 1.0),
+    "m/s2": ("m/s^2", 1.0),
+    "g": ("m/s^2", 9.80665),
+    "rad/s": ("rad/s", 1.0),
+    "deg/s": ("rad/s", math.pi / 180.0),
+    "dps": ("rad/s", math.pi / 180),
+    "rad": ("rad", 1.0),
+    "deg": ("rad", math.pi / 180.0),
+    "m/m": ("m/m", 1.0),
+    "strain": ("m/m", 1.0),
+    "ustrain": ("m/m", 1e-6),
+    "s": ("s", 1.0),
+    "ms": ("s", 1e-3),
+    "us": ("s", 1e-6),
+    "ns": ("s", 1e-9),
 }
 TIME_FIELDS = ("stamp", "t", "time")
 
@@ -67,6 +99,7 @@ class MeasuredRunError(ParameterError):
 @dataclass
 class Channel:
     """One recorded channel in SI units; stamps are scenario time (s)."""
+
     sensor: str
     field: str
     unit: str
@@ -91,6 +124,7 @@ class Channel:
 @dataclass
 class MeasuredRun:
     """A measured run: scenario, channels and valve commands (scenario time, SI)."""
+
     scenario_doc: dict
     channels: dict
     valve_commands: list = field(default_factory=list)  # (t, bladder mask, open)
@@ -120,8 +154,10 @@ class MeasuredRun:
 def _scenario_doc(path) -> dict:
     doc = load_yaml(path)
     if not isinstance(doc, dict) or "scenario" not in doc:
-        raise MeasuredRunError(str(path), "expected a scenario file with a top-level 'scenario' "
-                                          "mapping (docs/measured-runs.md)")
+        raise MeasuredRunError(
+            str(path),
+            "expected a scenario file with a top-level 'scenario' mapping (docs/measured-runs.md)",
+        )
     base = Path(path).parent
     sc = doc["scenario"]
     if isinstance(sc, dict) and "sole_file" in sc and not Path(sc["sole_file"]).is_absolute():
@@ -129,12 +165,20 @@ def _scenario_doc(path) -> dict:
     m = doc.get("measurement")
     if m is not None and not isinstance(m, dict):
         raise MeasuredRunError("measurement", "expected a mapping")
-    known = {"time_zero", "topics", "channels", "max_time_offset", "description", "noise_floor",
-             "timing_jitter"}
-    for k in (m or {}):
+    known = {
+        "time_zero",
+        "topics",
+        "channels",
+        "max_time_offset",
+        "description",
+        "noise_floor",
+        "timing_jitter",
+    }
+    for k in m or {}:
         if k not in known:
-            raise MeasuredRunError(f"measurement.{k}", f"unknown field; known: "
-                                                       f"{', '.join(sorted(known))}")
+            raise MeasuredRunError(
+                f"measurement.{k}", f"unknown field; known: {', '.join(sorted(known))}"
+            )
     return doc
 
 
@@ -150,8 +194,9 @@ def _to_si(values, unit: str, path: str):
     if unit == "" or unit == "-":
         return values, ""
     if unit not in UNIT_FACTORS:
-        raise MeasuredRunError(path, f"unknown unit {unit!r}; known: "
-                                     f"{', '.join(sorted(UNIT_FACTORS))}")
+        raise MeasuredRunError(
+            path, f"unknown unit {unit!r}; known: {', '.join(sorted(UNIT_FACTORS))}"
+        )
     si, k = UNIT_FACTORS[unit]
     return values * k, si
 
@@ -177,12 +222,15 @@ def read_csv_run(folder, scenario_path=None) -> MeasuredRun:
     """Read a CSV measured run: a folder with scenario.yaml and <sensor>.csv files."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise MeasuredRunError(str(folder), "not a folder (a CSV run is a folder of "
-                                            "<sensor>.csv files and scenario.yaml)")
+        raise MeasuredRunError(
+            str(folder),
+            "not a folder (a CSV run is a folder of <sensor>.csv files and scenario.yaml)",
+        )
     sp = Path(scenario_path) if scenario_path else folder / "scenario.yaml"
     if not sp.is_file():
-        raise MeasuredRunError(str(sp), "no scenario file (scenario.yaml beside the CSV files, "
-                                        "or --scenario)")
+        raise MeasuredRunError(
+            str(sp), "no scenario file (scenario.yaml beside the CSV files, or --scenario)"
+        )
     doc = _scenario_doc(sp)
     files = sorted(folder.glob("*.csv"))
     if (folder / "sensors").is_dir():
@@ -206,8 +254,9 @@ def read_csv_run(folder, scenario_path=None) -> MeasuredRun:
             raise MeasuredRunError(str(f), "empty file")
         head = [_parse_header(c, str(f)) for c in rows[0]]
         if head[0][0] not in TIME_FIELDS:
-            raise MeasuredRunError(f"{f}:1", f"first column must be the stamp ('stamp [s]'), "
-                                             f"got {rows[0][0]!r}")
+            raise MeasuredRunError(
+                f"{f}:1", f"first column must be the stamp ('stamp [s]'), got {rows[0][0]!r}"
+            )
         try:
             data = np.array([[float(x) for x in r] for r in rows[1:] if r], dtype=float)
         except ValueError as exc:
@@ -237,8 +286,13 @@ def _read_valve_csv(f: Path) -> list:
         if not r:
             continue
         try:
-            out.append((float(r[0]), int(float(r[1])), str(r[2]).strip().lower() in
-                        ("1", "true", "yes", "open")))
+            out.append(
+                (
+                    float(r[0]),
+                    int(float(r[1])),
+                    str(r[2]).strip().lower() in ("1", "true", "yes", "open"),
+                )
+            )
         except (ValueError, IndexError):
             raise MeasuredRunError(f"{f}:{k}", "expected stamp, bladder_mask, open") from None
     return out
@@ -261,8 +315,14 @@ def write_csv_run(run: MeasuredRun, folder) -> Path:
                 raise MeasuredRunError(c.name, "channels of one sensor must share stamps")
         header = ["stamp [s]"] + [f"{c.field} [{c.unit}]" for c in chans]
         data = np.column_stack([st + run.time_zero] + [c.values for c in chans])
-        np.savetxt(folder / f"{sensor}.csv", data, delimiter=",", header=",".join(header),
-                   comments="", fmt=["%.9f"] + ["%.10g"] * len(chans))
+        np.savetxt(
+            folder / f"{sensor}.csv",
+            data,
+            delimiter=",",
+            header=",".join(header),
+            comments="",
+            fmt=["%.9f"] + ["%.10g"] * len(chans),
+        )
     with open(folder / "valve_commands.csv", "w") as fh:
         fh.write("stamp [s],bladder_mask,open\n")
         for t, m, o in run.valve_commands:
@@ -281,35 +341,24 @@ DEFAULT_TOPICS = {  # sensor -> topic (relative; matched by suffix)
 }
 
 
-def _valve_msgdef() -> str:
-    here = Path(__file__).resolve()
-    for cand in (here.parents[2] / "slipsole_msgs" / "msg" / "ValveCommand.msg",):
-        if cand.is_file():
-            return cand.read_text()
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        p = Path(get_package_share_directory("slipsole_msgs")) / "msg" / "ValveCommand.msg"
-        return p.read_text()
-    except Exception:  # noqa: BLE001 - not installed: the minimal definition
-        return ("std_msgs/Header header\nuint32 sequence\nuint8 bladder_mask\nbool open\n"
-                "string reason\n")
-
-
-def typestore():
-    """The rosbags Jazzy typestore with slipsole_msgs/msg/ValveCommand registered."""
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
-    ts = get_typestore(Stores.ROS2_JAZZY)
-    ts.register(get_types_from_msg(_valve_msgdef(), "slipsole_msgs/msg/ValveCommand"))
-    return ts
-
-
-def _stamp(msg, log_ns) -> float:
-    h = getattr(msg, "header", None)
-    if h is not None:
-        s = h.stamp.sec + 1e-9 * h.stamp.nanosec
-        if s != 0.0:
-            return s
-    return log_ns * 1e-9
+# the numeric fields each message type is read for (``BagReader.columns``)
+_BAG_FIELDS = {
+    "geometry_msgs/msg/WrenchStamped": ["header.stamp", "wrench"],
+    "sensor_msgs/msg/FluidPressure": ["header.stamp", "fluid_pressure"],
+    "sensor_msgs/msg/Imu": [
+        "header.stamp",
+        "linear_acceleration",
+        "angular_velocity",
+        "orientation",
+        "orientation_covariance",
+    ],
+    "slipsole_msgs/msg/ValveCommand": ["header.stamp", "bladder_mask", "open"],
+}
+_WRENCH_FIELDS = {
+    "force_plate": ("force_x", "force_y", "force_z"),
+    "load_cell": ("force_x", "force_z"),
+    "wrench": SENSOR_FIELDS["wrench"][0],
+}
 
 
 def _match(topic: str, wanted: str) -> bool:
@@ -318,9 +367,38 @@ def _match(topic: str, wanted: str) -> bool:
     return t == w or t.endswith("/" + w)
 
 
+def _bag_source(topic: str, typ: str, topics: dict) -> str | None:
+    """What a bag topic records: a sensor (force_plate, load_cell, wrench, imu), a bladder's
+    pressure (pressure.p<i>), the valve commands (valve_command), or None (not read)."""
+    if typ == "geometry_msgs/msg/WrenchStamped":
+        for sensor in ("force_plate", "load_cell", "wrench"):
+            if _match(topic, topics[sensor]):
+                return sensor
+    elif typ == "sensor_msgs/msg/FluidPressure":
+        m = re.search(r"bladder_(\d+)/pressure$", topic.strip("/"))
+        if m:
+            return f"pressure.p{m.group(1)}"
+    elif typ == "sensor_msgs/msg/Imu":
+        if _match(topic, topics["imu"]):
+            return "imu"
+    elif typ == "slipsole_msgs/msg/ValveCommand":
+        if _match(topic, topics["valve_command"]):
+            return "valve_command"
+    return None
+
+
+def _stamps(cols) -> np.ndarray:
+    """Sample times (s): header.stamp, the receive time where the header stamp is zero."""
+    s = cols.stamp()
+    return np.where(s != 0.0, s, cols.log_time * 1e-9)
+
+
 def read_bag_run(bag, scenario_path) -> MeasuredRun:
-    """Read a rosbag2 bag (folder or .mcap/.db3 file) of standard messages plus its scenario."""
-    from rosbags.highlevel import AnyReader
+    """Read a rosbag2 bag (folder or .mcap/.db3 file) of standard messages plus its scenario.
+
+    Read with the project's ``slipsole_bags.bagio.BagReader`` (types from
+    ``slipsole_bags.types``), column-wise; what the reader reports about the bag (damage,
+    undecodable topics) is kept in the run's notes."""
     bag = Path(bag)
     if not bag.exists():
         raise MeasuredRunError(str(bag), "no such bag")
@@ -329,107 +407,121 @@ def read_bag_run(bag, scenario_path) -> MeasuredRun:
         cand.append(bag.parent / "scenario.yaml")
         scenario_path = next((c for c in cand if c.is_file()), None)
         if scenario_path is None:
-            raise MeasuredRunError(str(bag), "no scenario file: put scenario.yaml in the bag "
-                                             "folder or pass --scenario")
+            raise MeasuredRunError(
+                str(bag), "no scenario file: put scenario.yaml in the bag folder or pass --scenario"
+            )
     doc = _scenario_doc(scenario_path)
     topics = dict(DEFAULT_TOPICS)
     topics.update((doc.get("measurement") or {}).get("topics") or {})
-    paths = [bag] if bag.is_dir() or bag.suffix in (".mcap", ".db3") else [bag]
-    ts = typestore()
+    try:
+        reader = BagReader(bag)
+    except Exception as exc:  # noqa: BLE001 - a bag that cannot be opened at all
+        raise MeasuredRunError(str(bag), f"cannot open bag: {exc}") from None
+    notes = []
+    with reader:
+        # the topics read, in the order the bag declares them
+        wanted, fields = {}, {}
+        for t in reader.topics.values():
+            what = _bag_source(t.name, t.type, topics)
+            if what is not None:
+                wanted[t.name] = what
+                fields[t.name] = _BAG_FIELDS[t.type]
+        cols = reader.columns(list(wanted), fields=fields)
+        notes += [f"bag: {p.text}" for p in reader.problems if p.severity in ("error", "warning")]
+    # {key: [(first log time, topic order, stamps, log times, values)]}
     series: dict = {}
     commands = []
-    notes = []
-    try:
-        reader = AnyReader(paths, default_typestore=ts)
-        reader.open()
-    except Exception as exc:  # noqa: BLE001 - rosbags raises its own types
-        raise MeasuredRunError(str(bag), f"cannot open bag: {exc}") from None
-    try:
-        conns = []
-        for c in reader.connections:
-            conns.append(c)
-        for conn, log_ns, raw in reader.messages(connections=conns):
-            typ = conn.msgtype
-            if typ not in ("geometry_msgs/msg/WrenchStamped", "sensor_msgs/msg/FluidPressure",
-                           "sensor_msgs/msg/Imu", "slipsole_msgs/msg/ValveCommand"):
-                continue
-            try:
-                msg = reader.deserialize(raw, typ)
-            except Exception as exc:  # noqa: BLE001
-                notes.append(f"{conn.topic}: undecodable message ({exc})")
-                continue
-            t = _stamp(msg, log_ns)
-            topic = conn.topic
-            if typ == "geometry_msgs/msg/WrenchStamped":
-                f, q = msg.wrench.force, msg.wrench.torque
-                if _match(topic, topics["force_plate"]):
-                    series.setdefault("force_plate", []).append((t, f.x, f.y, f.z))
-                elif _match(topic, topics["load_cell"]):
-                    series.setdefault("load_cell", []).append((t, f.x, f.z))
-                elif _match(topic, topics["wrench"]):
-                    series.setdefault("wrench", []).append((t, f.x, f.y, f.z, q.x, q.y, q.z))
-            elif typ == "sensor_msgs/msg/FluidPressure":
-                m = re.search(r"bladder_(\d+)/pressure$", topic.strip("/"))
-                if m:
-                    series.setdefault(f"pressure.p{m.group(1)}", []).append(
-                        (t, msg.fluid_pressure))
-            elif typ == "sensor_msgs/msg/Imu":
-                if _match(topic, topics["imu"]):
-                    a, w, o = msg.linear_acceleration, msg.angular_velocity, msg.orientation
-                    series.setdefault("imu_accel", []).append((t, a.x, a.y, a.z))
-                    series.setdefault("imu_gyro", []).append((t, w.x, w.y, w.z))
-                    if msg.orientation_covariance[0] != -1.0:
-                        # pitch about y of the quaternion (REP 103)
-                        sp = 2.0 * (o.w * o.y - o.z * o.x)
-                        series.setdefault("imu_orientation", []).append(
-                            (t, math.asin(max(-1.0, min(1.0, sp)))))
-            elif _match(topic, topics["valve_command"]):
-                commands.append((t, int(msg.bladder_mask), bool(msg.open)))
-    finally:
-        reader.close()
+    for order, (name, c) in enumerate(cols.items()):
+        what = wanted.get(name)
+        if what is None or len(c) == 0:
+            continue
+        t = _stamps(c)
+        lt = c.log_time
+        first = (int(lt[0]), order)
+        if what in _WRENCH_FIELDS:
+            f = [c.num(f"wrench.force.{a}") for a in "xyz"]
+            q = [c.num(f"wrench.torque.{a}") for a in "xyz"]
+            vals = {"force_plate": f, "load_cell": [f[0], f[2]], "wrench": f + q}[what]
+            series.setdefault(what, []).append((first, t, lt, np.column_stack(vals)))
+        elif what.startswith("pressure."):
+            series.setdefault(what, []).append((first, t, lt, c.num("fluid_pressure")[:, None]))
+        elif what == "imu":
+            acc = np.column_stack([c.num(f"linear_acceleration.{a}") for a in "xyz"])
+            gyr = np.column_stack([c.num(f"angular_velocity.{a}") for a in "xyz"])
+            series.setdefault("imu_accel", []).append((first, t, lt, acc))
+            series.setdefault("imu_gyro", []).append((first, t, lt, gyr))
+            has = c.num("orientation_covariance")[:, 0] != -1.0
+            if has.any():
+                w, x, y, z = (c.num(f"orientation.{a}")[has] for a in "wxyz")
+                # pitch about y of the quaternion (REP 103)
+                pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+                series.setdefault("imu_orientation", []).append(
+                    ((int(lt[has][0]), order), t[has], lt[has], pitch[:, None])
+                )
+        else:
+            commands += [
+                (float(tt), int(m), bool(o))
+                for tt, m, o in zip(t, c.num("bladder_mask"), c.num("open"))
+            ]
     raw_ch = {}
-    for key, rows in series.items():
-        a = np.array(sorted(rows, key=lambda r: r[0]), dtype=float)
+    # channels in the order the bag first has them; samples by stamp (ties: receive time)
+    for key, parts in sorted(series.items(), key=lambda kv: min(p[0] for p in kv[1])):
+        t = np.concatenate([p[1] for p in parts])
+        lt = np.concatenate([p[2] for p in parts])
+        v = np.concatenate([p[3] for p in parts])
+        idx = np.lexsort((lt, t))
+        t, v = t[idx], v[idx]
         if key.startswith("pressure."):
             fld = key.split(".", 1)[1]
-            raw_ch[key] = Channel("pressure", fld, "Pa", a[:, 0], a[:, 1])
+            raw_ch[key] = Channel("pressure", fld, "Pa", t, v[:, 0].copy())
             continue
-        fields = {"force_plate": ("force_x", "force_y", "force_z"),
-                  "load_cell": ("force_x", "force_z"),
-                  "wrench": SENSOR_FIELDS["wrench"][0],
-                  "imu_accel": SENSOR_FIELDS["imu_accel"][0],
-                  "imu_gyro": SENSOR_FIELDS["imu_gyro"][0],
-                  "imu_orientation": ("pitch",)}[key]
-        for j, fld in enumerate(fields, start=1):
-            raw_ch[f"{key}.{fld}"] = Channel(key, fld, _expected_unit(key, fld), a[:, 0].copy(),
-                                             a[:, j].copy())
+        fields = (
+            _WRENCH_FIELDS.get(key)
+            or {
+                "imu_accel": SENSOR_FIELDS["imu_accel"][0],
+                "imu_gyro": SENSOR_FIELDS["imu_gyro"][0],
+                "imu_orientation": ("pitch",),
+            }[key]
+        )
+        for j, fld in enumerate(fields):
+            raw_ch[f"{key}.{fld}"] = Channel(
+                key, fld, _expected_unit(key, fld), t.copy(), v[:, j].copy()
+            )
     return _finish(doc, raw_ch, commands, str(bag), "bag", notes)
+
+
+def _sensor_qos() -> list:
+    """Sensor-data QoS as rosbag2 stores a publisher's offer (best effort, keep last 5)."""
+    p = bag_qos.default_profile(5)
+    p["reliability"] = "best_effort"
+    return [p]
 
 
 def write_bag_run(run: MeasuredRun, path, storage: str = "mcap") -> Path:
     """Write a measured run as a rosbag2 bag (topics of DEFAULT_TOPICS) plus scenario.yaml.
 
-    ``path`` is the bag folder (must not exist); scenario.yaml is written inside it."""
-    from rosbags.rosbag2 import StoragePlugin, Writer
+    ``path`` is the bag folder (must not exist); scenario.yaml is written inside it. Written
+    with ``slipsole_bags.bagio.BagWriter``: a version 9 bag with the message definitions and
+    type hashes stored, readable by rosbag2 and by rosbags."""
     path = Path(path)
-    ts = typestore()
-    T = ts.types
-    Header = T["std_msgs/msg/Header"]
-    Time = T["builtin_interfaces/msg/Time"]
-    Vector3 = T["geometry_msgs/msg/Vector3"]
-    Wrench = T["geometry_msgs/msg/Wrench"]
-    WrenchStamped = T["geometry_msgs/msg/WrenchStamped"]
-    FluidPressure = T["sensor_msgs/msg/FluidPressure"]
-    Imu = T["sensor_msgs/msg/Imu"]
-    Quaternion = T["geometry_msgs/msg/Quaternion"]
-    ValveCommand = T["slipsole_msgs/msg/ValveCommand"]
-    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    reg = TypeRegistry()
+    T = reg.message_class
+    Header = T("std_msgs/msg/Header")
+    Time = T("builtin_interfaces/msg/Time")
+    Vector3 = T("geometry_msgs/msg/Vector3")
+    Wrench = T("geometry_msgs/msg/Wrench")
+    WrenchStamped = T("geometry_msgs/msg/WrenchStamped")
+    FluidPressure = T("sensor_msgs/msg/FluidPressure")
+    Imu = T("sensor_msgs/msg/Imu")
+    Quaternion = T("geometry_msgs/msg/Quaternion")
+    ValveCommand = T("slipsole_msgs/msg/ValveCommand")
     msgs = []  # (stamp_ns, topic, type, msg)
 
     def hdr(t, frame):
         ns = int(round(t * 1e9))
-        return Header(stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
-                      frame_id=frame)
+        return Header(
+            stamp=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000), frame_id=frame
+        )
 
     tz = run.time_zero
     by_sensor: dict = {}
@@ -440,27 +532,47 @@ def write_bag_run(run: MeasuredRun, path, storage: str = "mcap") -> Path:
         if sensor in ("force_plate", "load_cell", "wrench"):
             st = next(iter(chans.values())).stamps
             topic = DEFAULT_TOPICS[sensor]
-            frame = "force_plate_link" if sensor == "force_plate" else (
-                "load_cell_link" if sensor == "load_cell" else "sole_link")
+            frame = (
+                "force_plate_link"
+                if sensor == "force_plate"
+                else ("load_cell_link" if sensor == "load_cell" else "sole_link")
+            )
 
-            def col(name, n=len(st)):
+            n_st = len(st)
+
+            def col(name, chans=chans, n=n_st):
                 return chans[name].values if name in chans else np.zeros(n)
+
             fx, fy, fz = col("force_x"), col("force_y"), col("force_z")
             tx, ty, tq = col("torque_x"), col("torque_y"), col("torque_z")
             for k in range(len(st)):
-                m = WrenchStamped(header=hdr(st[k] + tz, frame), wrench=Wrench(
-                    force=Vector3(x=float(fx[k]), y=float(fy[k]), z=float(fz[k])),
-                    torque=Vector3(x=float(tx[k]), y=float(ty[k]), z=float(tq[k]))))
-                msgs.append((int(round((st[k] + tz) * 1e9)), topic,
-                             "geometry_msgs/msg/WrenchStamped", m))
+                m = WrenchStamped(
+                    header=hdr(st[k] + tz, frame),
+                    wrench=Wrench(
+                        force=Vector3(x=float(fx[k]), y=float(fy[k]), z=float(fz[k])),
+                        torque=Vector3(x=float(tx[k]), y=float(ty[k]), z=float(tq[k])),
+                    ),
+                )
+                msgs.append(
+                    (int(round((st[k] + tz) * 1e9)), topic, "geometry_msgs/msg/WrenchStamped", m)
+                )
         elif sensor == "pressure":
             for fld, c in chans.items():
                 i = int(fld[1:])
                 for k in range(len(c.stamps)):
-                    m = FluidPressure(header=hdr(c.stamps[k] + tz, f"bladder_{i}"),
-                                      fluid_pressure=float(c.values[k]), variance=0.0)
-                    msgs.append((int(round((c.stamps[k] + tz) * 1e9)), f"bladder_{i}/pressure",
-                                 "sensor_msgs/msg/FluidPressure", m))
+                    m = FluidPressure(
+                        header=hdr(c.stamps[k] + tz, f"bladder_{i}"),
+                        fluid_pressure=float(c.values[k]),
+                        variance=0.0,
+                    )
+                    msgs.append(
+                        (
+                            int(round((c.stamps[k] + tz) * 1e9)),
+                            f"bladder_{i}/pressure",
+                            "sensor_msgs/msg/FluidPressure",
+                            m,
+                        )
+                    )
     if "imu_accel" in by_sensor or "imu_gyro" in by_sensor:
         acc = by_sensor.get("imu_accel", {})
         gyr = by_sensor.get("imu_gyro", {})
@@ -470,32 +582,48 @@ def write_bag_run(run: MeasuredRun, path, storage: str = "mcap") -> Path:
 
         def v3(d, pre):
             return [d[f"{pre}_{a}"].values if f"{pre}_{a}" in d else zeros for a in "xyz"]
+
         ax, ay, az = v3(acc, "accel")
         gx, gy, gz = v3(gyr, "gyro")
         cov = np.zeros(9)
         ocov = cov.copy()
         ocov[0] = -1.0
         for k in range(len(st)):
-            m = Imu(header=hdr(st[k] + tz, "sole_imu_link"),
-                    orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
-                    orientation_covariance=ocov,
-                    angular_velocity=Vector3(x=float(gx[k]), y=float(gy[k]), z=float(gz[k])),
-                    angular_velocity_covariance=cov,
-                    linear_acceleration=Vector3(x=float(ax[k]), y=float(ay[k]), z=float(az[k])),
-                    linear_acceleration_covariance=cov)
+            m = Imu(
+                header=hdr(st[k] + tz, "sole_imu_link"),
+                orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=ocov,
+                angular_velocity=Vector3(x=float(gx[k]), y=float(gy[k]), z=float(gz[k])),
+                angular_velocity_covariance=cov,
+                linear_acceleration=Vector3(x=float(ax[k]), y=float(ay[k]), z=float(az[k])),
+                linear_acceleration_covariance=cov,
+            )
             msgs.append((int(round((st[k] + tz) * 1e9)), "imu", "sensor_msgs/msg/Imu", m))
     for j, (t, mask, opn) in enumerate(run.valve_commands):
-        m = ValveCommand(header=hdr(t + tz, "sole_link"), sequence=j + 1,
-                         bladder_mask=int(mask), open=bool(opn), reason="recorded")
-        msgs.append((int(round((t + tz) * 1e9)), "valve_command",
-                     "slipsole_msgs/msg/ValveCommand", m))
+        m = ValveCommand(
+            header=hdr(t + tz, "sole_link"),
+            sequence=j + 1,
+            bladder_mask=int(mask),
+            open=bool(opn),
+            reason="recorded",
+        )
+        msgs.append(
+            (int(round((t + tz) * 1e9)), "valve_command", "slipsole_msgs/msg/ValveCommand", m)
+        )
     msgs.sort(key=lambda x: x[0])
-    with Writer(path, version=9, storage_plugin=plugin) as w:
-        conns = {}
+    with BagWriter(path, storage) as w:
+        ids = {}
         for stamp, topic, typ, m in msgs:
-            if topic not in conns:
-                conns[topic] = w.add_connection(topic, typ, typestore=ts)
-            w.write(conns[topic], stamp, ts.serialize_cdr(m, typ))
+            if topic not in ids:
+                msgdef, rihs = reg.msgdef(typ)
+                ids[topic] = w.add_topic(
+                    topic,
+                    typ,
+                    msgdef=msgdef,
+                    type_hash=rihs,
+                    qos=_sensor_qos() if topic != "valve_command" else [bag_qos.default_profile()],
+                )
+            w.write(ids[topic], stamp, reg.encode(typ, m))
     (path / "scenario.yaml").write_text(yaml.safe_dump(run.scenario_doc, sort_keys=False))
     return path
 
@@ -523,8 +651,9 @@ def _finish(doc, raw: dict, commands: list, source: str, fmt: str, notes: list) 
     tz = m.get("time_zero")
     if tz is not None:
         if isinstance(tz, bool) or not isinstance(tz, (int, float)) or not math.isfinite(tz):
-            raise MeasuredRunError("measurement.time_zero", f"expected a stamp in seconds, got "
-                                                            f"{tz!r}")
+            raise MeasuredRunError(
+                "measurement.time_zero", f"expected a stamp in seconds, got {tz!r}"
+            )
         tz = float(tz)
         how = "measurement.time_zero"
     else:
@@ -548,8 +677,9 @@ def read_run(path, scenario=None) -> MeasuredRun:
         raise MeasuredRunError(str(p), "no such file or folder")
     if p.is_file() and p.suffix in (".mcap", ".db3"):
         return read_bag_run(p, scenario)
-    if p.is_dir() and ((p / "metadata.yaml").is_file() or list(p.glob("*.mcap"))
-                       or list(p.glob("*.db3"))):
+    if p.is_dir() and (
+        (p / "metadata.yaml").is_file() or list(p.glob("*.mcap")) or list(p.glob("*.db3"))
+    ):
         return read_bag_run(p, scenario)
     if p.is_dir():
         return read_csv_run(p, scenario)

@@ -23,6 +23,7 @@ when ``make bench`` writes it):
 - ``noise_floor_estimate``: the data-only noise floor over the noise actually added;
 - ``seconds``: per-run wall time (median, max) and the whole benchmark.
 """
+
 from __future__ import annotations
 
 import json
@@ -33,12 +34,24 @@ from pathlib import Path
 
 import numpy as np
 
-from slipsole_calibration.calibrate import Options, calibrate
 from slipsole_calibration.effects import CATALOGUE
-from slipsole_calibration.runs_generator import CLEAN, NoiseModel, effect_gap, generate_run, generated_noise
+from slipsole_calibration.options import Options
+from slipsole_calibration.runs_generator import (
+    CLEAN,
+    NoiseModel,
+    effect_gap,
+    generate_run,
+    generated_noise,
+)
+from slipsole_calibration.workflow import calibrate
 
-COMPRESSION = {"scenario": {"type": "compression", "duration": 2.0,
-                            "compression": {"max_compression": 0.035, "speed": 0.035}}}
+COMPRESSION = {
+    "scenario": {
+        "type": "compression",
+        "duration": 2.0,
+        "compression": {"max_compression": 0.035, "speed": 0.035},
+    }
+}
 DEFLATION = {"scenario": {"type": "standing_deflation", "duration": 1.2}}
 HORIZONTAL = {"scenario": {"type": "horizontal_force", "duration": 1.0}}
 DROP = {"scenario": {"type": "drop_test", "duration": 0.8}}
@@ -47,18 +60,34 @@ SLIP = {"scenario": {"type": "combined_slip", "duration": 1.5}}
 # (label, scenario document, hidden catalogue effects, outside-catalogue change)
 CASES = [
     ("outer_wall_stiffness", COMPRESSION, {"outer_wall_stiffness": {"stiffness": 27.0}}, None),
-    ("initial_buckling", COMPRESSION,
-     {"initial_buckling": {"peak_force": 5.0, "peak_compression": 0.003}}, None),
-    ("valve_manifold_loss", DEFLATION,
-     {"valve_manifold_loss": {"minor_loss_coefficient": 25.0}}, None),
+    (
+        "initial_buckling",
+        COMPRESSION,
+        {"initial_buckling": {"peak_force": 5.0, "peak_compression": 0.003}},
+        None,
+    ),
+    (
+        "valve_manifold_loss",
+        DEFLATION,
+        {"valve_manifold_loss": {"minor_loss_coefficient": 25.0}},
+        None,
+    ),
     ("sensor_delay", HORIZONTAL, {"sensor_delay": {"sensor": "load_cell", "delay": 0.006}}, None),
-    ("rubber_shear", HORIZONTAL,
-     {"rubber_shear": {"coefficient": 0.05, "time_constant": 0.3}}, None),
+    (
+        "rubber_shear",
+        HORIZONTAL,
+        {"rubber_shear": {"coefficient": 0.05, "time_constant": 0.3}},
+        None,
+    ),
     ("viscous_friction", SLIP, {"viscous_friction": {"viscous": 0.1}}, None),
     ("rig_compliance", DROP, {"rig_compliance": {"frequency": 20.0, "damping_ratio": 0.1}}, None),
     ("air_film", HORIZONTAL, {"air_film": {"stiffness": 1e6, "time_constant": 0.02}}, None),
-    ("impact_cof_rise", HORIZONTAL,
-     {"impact_cof_rise": {"rise": 0.1, "reference_force": 1000.0, "scale": 500.0}}, None),
+    (
+        "impact_cof_rise",
+        HORIZONTAL,
+        {"impact_cof_rise": {"rise": 0.1, "reference_force": 1000.0, "scale": 500.0}},
+        None,
+    ),
     ("none", COMPRESSION, {}, None),
     ("none", DEFLATION, {}, None),
     ("none", HORIZONTAL, {}, None),
@@ -76,9 +105,15 @@ def _named(report) -> str:
     return "+".join(sorted(e["name"] for e in report["effects"]))
 
 
-def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
-                    noise_cutoff_hz: float = 0.0, workers: int = 2, progress: bool = True,
-                    out: Path | None = None) -> dict:
+def bench_calibrate(
+    seeds=(0, 1, 2),
+    noise_scales=(0.5, 1.0, 2.0),
+    cases=None,
+    noise_cutoff_hz: float = 0.0,
+    workers: int = 2,
+    progress: bool = True,
+    out: Path | None = None,
+) -> dict:
     """Run the confusion-matrix benchmark; returns (and optionally writes) the results dict."""
     cases = CASES if cases is None else cases
     t0 = time.perf_counter()
@@ -97,18 +132,26 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
                 run, _ = generate_run(doc, effects, seed, noise, outside=outside)
                 hold, _ = generate_run(doc, effects, seed + 1000, noise, outside=outside)
                 t1 = time.perf_counter()
-                rep = calibrate([run], [hold], Options(workers=workers, progress=False))
+                rep = calibrate([run], [hold], Options(workers=workers, progress=False)).to_dict()
                 dt = time.perf_counter() - t1
                 named = _named(rep)
-                row = {"case": label, "rig": doc["scenario"]["type"], "seed": seed,
-                       "noise_scale": ns, "outside": outside, "verdict": rep["verdict"],
-                       "named": named, "seconds": dt,
-                       "warnings": rep.get("warnings", [])}
+                row = {
+                    "case": label,
+                    "rig": doc["scenario"]["type"],
+                    "seed": seed,
+                    "noise_scale": ns,
+                    "outside": outside,
+                    "verdict": rep["verdict"],
+                    "named": named,
+                    "seconds": dt,
+                    "warnings": rep.get("warnings", []),
+                }
                 if effects and rep["verdict"] != "bad_input":
                     gap = gaps_cache[key]
                     nf = rep.get("noise_floor", {})
-                    row["gap_over_noise"] = max((gap[c] / nf[c] for c in gap if nf.get(c)),
-                                                default=0.0)
+                    row["gap_over_noise"] = max(
+                        (gap[c] / nf[c] for c in gap if nf.get(c)), default=0.0
+                    )
                     errs = {}
                     for e in rep["effects"]:
                         if e["name"] not in effects:
@@ -122,41 +165,64 @@ def bench_calibrate(seeds=(0, 1, 2), noise_scales=(0.5, 1.0, 2.0), cases=None,
                 if rep.get("noise_floor"):
                     gn = generated_noise(run, noise)
                     row["noise_floor_estimate_ratio"] = {
-                        c: rep["noise_floor"][c] / gn[c] for c in rep["noise_floor"]
-                        if gn.get(c)}
+                        c: rep["noise_floor"][c] / gn[c] for c in rep["noise_floor"] if gn.get(c)
+                    }
                 if rep["verdict"] == "explained":
                     # what a perfect model would leave on the held-out run: its noise, ADC
                     # steps and sample jitter (the run minus the same run generated clean)
                     clean, _ = generate_run(doc, effects, seed + 1000, CLEAN, outside=outside)
-                    true_floor = {c: float(np.std(hold.channels[c].values
-                                                  - clean.channels[c].values))
-                                  for c in rep["holdout_rms_after"] if c in clean.channels}
+                    true_floor = {
+                        c: float(np.std(hold.channels[c].values - clean.channels[c].values))
+                        for c in rep["holdout_rms_after"]
+                        if c in clean.channels
+                    }
                     hgn = generated_noise(hold, noise)
                     row["holdout_ratio_true_floor"] = max(
-                        (rep["holdout_rms_after"][c] / true_floor[c] for c in true_floor
-                         if true_floor[c] > 0), default=None)
+                        (
+                            rep["holdout_rms_after"][c] / true_floor[c]
+                            for c in true_floor
+                            if true_floor[c] > 0
+                        ),
+                        default=None,
+                    )
                     row["holdout_ratio_true_noise"] = max(
-                        (rep["holdout_rms_after"][c] / hgn[c] for c in rep["holdout_rms_after"]
-                         if hgn.get(c)), default=None)
+                        (
+                            rep["holdout_rms_after"][c] / hgn[c]
+                            for c in rep["holdout_rms_after"]
+                            if hgn.get(c)
+                        ),
+                        default=None,
+                    )
                     hf = rep.get("holdout_noise_floor", rep.get("noise_floor", {}))
                     row["holdout_ratio"] = max(
-                        (rep["holdout_rms_after"][c] / hf[c] for c in rep["holdout_rms_after"]
-                         if hf.get(c)), default=None)
+                        (
+                            rep["holdout_rms_after"][c] / hf[c]
+                            for c in rep["holdout_rms_after"]
+                            if hf.get(c)
+                        ),
+                        default=None,
+                    )
                     row["holdout_ratio_floor"] = rep.get("holdout_ratio_after_max")
                     hm = rep.get("holdout_ratio_measurement_floor") or {}
                     row["holdout_ratio_measurement"] = max(hm.values()) if hm else None
                 rows.append(row)
                 if progress:
-                    print(f"calibrate bench [{k}/{total}] {label:22s} {row['rig']:18s} noise "
-                          f"x{ns:g} seed {seed}: {named} ({dt:.1f} s)", flush=True)
+                    print(
+                        f"calibrate bench [{k}/{total}] {label:22s} {row['rig']:18s} noise "
+                        f"x{ns:g} seed {seed}: {named} ({dt:.1f} s)",
+                        flush=True,
+                    )
     res = summarize(rows)
     res["seconds_total"] = time.perf_counter() - t0
     res["runs"] = rows
-    res["settings"] = {"seeds": list(seeds), "noise_scales": list(noise_scales),
-                       "generator": "dt/6, record 4 steps, datasheet noise x scale, random "
-                                    "bias, ADC quantization, 5 us jitter, declared filters",
-                       "noise_cutoff_hz": noise_cutoff_hz,
-                       "workers": workers}
+    res["settings"] = {
+        "seeds": list(seeds),
+        "noise_scales": list(noise_scales),
+        "generator": "dt/6, record 4 steps, datasheet noise x scale, random "
+        "bias, ADC quantization, 5 us jitter, declared filters",
+        "noise_cutoff_hz": noise_cutoff_hz,
+        "workers": workers,
+    }
     if out is not None:
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -180,8 +246,11 @@ def summarize(rows: list) -> dict:
     for r in eff_rows:
         for p, e in (r.get("parameter_error") or {}).items():
             perr.setdefault(p, []).append(e)
-    within5 = [all(e <= 0.05 for e in (r.get("parameter_error") or {}).values())
-               for r in strong if r["named"] == r["case"]]
+    within5 = [
+        all(e <= 0.05 for e in (r.get("parameter_error") or {}).values())
+        for r in strong
+        if r["named"] == r["case"]
+    ]
     expl = [r for r in rows if r.get("holdout_ratio") is not None]
     times = [r["seconds"] for r in rows]
     per_effect = {}
@@ -191,35 +260,59 @@ def summarize(rows: list) -> dict:
             per_effect[name] = {"runs": len(rs), "named_right": sum(r["named"] == name for r in rs)}
     return {
         "confusion": conf,
-        "identification": {"runs_gap_ge_2_noise": len(strong), "named_right": ident,
-                           "rate": ident / len(strong) if strong else None,
-                           "per_effect": per_effect},
-        "false_positive": {"runs": len(none), "named_something": fp,
-                           "rate": fp / len(none) if none else None},
-        "outside_unexplained": {"runs": len(outside), "unexplained": unexp,
-                                "rate": unexp / len(outside) if outside else None},
-        "parameter_error": {p: {"median": statistics.median(v), "max": max(v), "n": len(v)}
-                            for p, v in perr.items()},
-        "parameters_within_5pct": {"runs": len(within5), "within": int(sum(within5)),
-                                   "rate": sum(within5) / len(within5) if within5 else None},
-        "holdout_within_10pct": _within(expl, "holdout_ratio_measurement",
-                                        "held-out run RMS after / its measurement noise floor "
-                                        "(sensor noise and the DAQ's declared sample-time "
-                                        "jitter x the slope), worst channel"),
-        "holdout_within_10pct_white_noise": _within(expl, "holdout_ratio",
-                                                    "the same against the sensor's white noise "
-                                                    "alone (no allowance for jitter)"),
+        "identification": {
+            "runs_gap_ge_2_noise": len(strong),
+            "named_right": ident,
+            "rate": ident / len(strong) if strong else None,
+            "per_effect": per_effect,
+        },
+        "false_positive": {
+            "runs": len(none),
+            "named_something": fp,
+            "rate": fp / len(none) if none else None,
+        },
+        "outside_unexplained": {
+            "runs": len(outside),
+            "unexplained": unexp,
+            "rate": unexp / len(outside) if outside else None,
+        },
+        "parameter_error": {
+            p: {"median": statistics.median(v), "max": max(v), "n": len(v)} for p, v in perr.items()
+        },
+        "parameters_within_5pct": {
+            "runs": len(within5),
+            "within": int(sum(within5)),
+            "rate": sum(within5) / len(within5) if within5 else None,
+        },
+        "holdout_within_10pct": _within(
+            expl,
+            "holdout_ratio_measurement",
+            "held-out run RMS after / its measurement noise floor "
+            "(sensor noise and the DAQ's declared sample-time "
+            "jitter x the slope), worst channel",
+        ),
+        "holdout_within_10pct_white_noise": _within(
+            expl,
+            "holdout_ratio",
+            "the same against the sensor's white noise alone (no allowance for jitter)",
+        ),
         "holdout_within_10pct_true_floor": _within(
-            expl, "holdout_ratio_true_floor",
+            expl,
+            "holdout_ratio_true_floor",
             "held-out RMS after / what a perfect model leaves on that run (the generator's "
             "noise, ADC steps and sample jitter: the run minus the same run generated clean); "
-            "truth the workflow never sees"),
+            "truth the workflow never sees",
+        ),
         "holdout_within_10pct_true_noise": _within(
-            expl, "holdout_ratio_true_noise",
-            "held-out RMS after / the generator's white noise and ADC steps alone (truth)"),
+            expl,
+            "holdout_ratio_true_noise",
+            "held-out RMS after / the generator's white noise and ADC steps alone (truth)",
+        ),
         "noise_floor_estimate": _estimate_accuracy(rows),
-        "seconds_per_run": {"median": statistics.median(times) if times else None,
-                            "max": max(times) if times else None},
+        "seconds_per_run": {
+            "median": statistics.median(times) if times else None,
+            "max": max(times) if times else None,
+        },
     }
 
 
@@ -229,43 +322,62 @@ def _estimate_accuracy(rows) -> dict:
     for r in rows:
         for c, q in (r.get("noise_floor_estimate_ratio") or {}).items():
             per_rig.setdefault(r["rig"], []).append((q, c, r))
-    out = {"note": "estimated noise floor / generated noise (white + ADC steps), every channel "
-                   "of every fitted run"}
+    out = {
+        "note": "estimated noise floor / generated noise (white + ADC steps), every channel "
+        "of every fitted run"
+    }
     allq = [q for v in per_rig.values() for q, _c, _r in v]
     if allq:
         out["within_10pct"] = sum(abs(q - 1) <= 0.1 for q in allq) / len(allq)
         out["channels"] = len(allq)
         out["ratio_min"], out["ratio_max"] = min(allq), max(allq)
     out["per_rig"] = {
-        rig: {"median": statistics.median(q for q, _c, _r in v),
-              "min": min(q for q, _c, _r in v), "max": max(q for q, _c, _r in v),
-              "worst": max(v, key=lambda t: abs(t[0] - 1))[1]}
-        for rig, v in per_rig.items()}
+        rig: {
+            "median": statistics.median(q for q, _c, _r in v),
+            "min": min(q for q, _c, _r in v),
+            "max": max(q for q, _c, _r in v),
+            "worst": max(v, key=lambda t: abs(t[0] - 1))[1],
+        }
+        for rig, v in per_rig.items()
+    }
     return out
 
 
 def _within(rows, key, note):
     rs = [r for r in rows if r.get(key) is not None]
-    return {"runs": len(rs), "within": sum(r[key] <= 1.1 for r in rs),
-            "rate": sum(r[key] <= 1.1 for r in rs) / len(rs) if rs else None,
-            "ratio_median": statistics.median(r[key] for r in rs) if rs else None,
-            "ratio_max": max(r[key] for r in rs) if rs else None,
-            "misses": [f"{r['case']} {r['rig']} noise x{r['noise_scale']:g} seed {r['seed']}: "
-                       f"{r[key]:.3f}" for r in rs if r[key] > 1.1],
-            "note": note}
+    return {
+        "runs": len(rs),
+        "within": sum(r[key] <= 1.1 for r in rs),
+        "rate": sum(r[key] <= 1.1 for r in rs) / len(rs) if rs else None,
+        "ratio_median": statistics.median(r[key] for r in rs) if rs else None,
+        "ratio_max": max(r[key] for r in rs) if rs else None,
+        "misses": [
+            f"{r['case']} {r['rig']} noise x{r['noise_scale']:g} seed {r['seed']}: {r[key]:.3f}"
+            for r in rs
+            if r[key] > 1.1
+        ],
+        "note": note,
+    }
 
 
 def main(argv=None) -> int:
     import argparse
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench/calibrate.json")
     ap.add_argument("--quick", action="store_true", help="one seed, one noise level")
-    ap.add_argument("--noise-cutoff", type=float, default=0.0, metavar="HZ",
-                    help="low-pass the generated noise (2nd-order Butterworth; 0 = white)")
+    ap.add_argument(
+        "--noise-cutoff",
+        type=float,
+        default=0.0,
+        metavar="HZ",
+        help="low-pass the generated noise (2nd-order Butterworth; 0 = white)",
+    )
     a = ap.parse_args(argv)
     if a.quick:
-        res = bench_calibrate(seeds=(0,), noise_scales=(1.0,), out=Path(a.out),
-                              noise_cutoff_hz=a.noise_cutoff)
+        res = bench_calibrate(
+            seeds=(0,), noise_scales=(1.0,), out=Path(a.out), noise_cutoff_hz=a.noise_cutoff
+        )
     else:
         res = bench_calibrate(out=Path(a.out), noise_cutoff_hz=a.noise_cutoff)
     s = {k: v for k, v in res.items() if k != "runs"}

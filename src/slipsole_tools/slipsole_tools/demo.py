@@ -8,6 +8,7 @@ the recorded bags: ground truth from the plant's ``truth`` topic (evaluation onl
 detection from ``slip_state``, the actuation from ``valve_command`` / ``valve_state``, the
 friction balance from the monitor's ``friction_impulse``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,6 +37,7 @@ def log(msg):
 
 def _exe(pkg, exe):
     from ament_index_python.packages import get_package_prefix
+
     return str(Path(get_package_prefix(pkg)) / "lib" / pkg / exe)
 
 
@@ -43,8 +45,9 @@ class Proc:
     def __init__(self, name, cmd, env, logdir: Path):
         self.name = name
         self.out = open(logdir / f"{name}.log", "w")
-        self.p = subprocess.Popen(cmd, stdout=self.out, stderr=subprocess.STDOUT, env=env,
-                                  start_new_session=True)
+        self.p = subprocess.Popen(
+            cmd, stdout=self.out, stderr=subprocess.STDOUT, env=env, start_new_session=True
+        )
 
     def stop(self, timeout=15.0):
         if self.p.poll() is None:
@@ -58,9 +61,19 @@ class Proc:
         return self.p.returncode
 
 
-def run_mode(mode: str, scenario: Path, out: Path, body_mass: float, mu_k: float,
-             timeout: float = 180.0, record_args=(), plant_args=(), name=None) -> dict:
+def run_mode(
+    mode: str,
+    scenario: Path,
+    out: Path,
+    body_mass: float,
+    mu_k: float,
+    timeout: float = 180.0,
+    record_args=(),
+    plant_args=(),
+    name=None,
+) -> dict:
     import domain_coordinator
+
     d = out / (name or mode)
     if d.exists():
         shutil.rmtree(d)
@@ -71,29 +84,72 @@ def run_mode(mode: str, scenario: Path, out: Path, body_mass: float, mu_k: float
         env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         sim = ["--ros-args", "-p", "use_sim_time:=true"]
         procs = [
-            Proc("bag_record", [_exe("slipsole_bags", "bag_record"), "-o", str(d / "bag"),
-                                "--all", *record_args], env, logs),
-            Proc("slip_detector", [_exe("slipsole_detector", "slip_detector"), *sim,
-                                   "-p", f"body_mass:={body_mass}"], env, logs),
-            Proc("valve_controller", [_exe("slipsole_valves", "valve_controller"), *sim,
-                                      "-p", f"body_mass:={body_mass}",
-                                      "-p", f"armed_on_start:={'true' if mode == 'armed' else 'false'}"],
-                 env, logs),
-            Proc("impulse_monitor", [_exe("slipsole_detector", "impulse_monitor"), *sim,
-                                     "-p", f"mass:={body_mass}", "-p", f"mu:={mu_k}"], env, logs),
+            Proc(
+                "bag_record",
+                [_exe("slipsole_bags", "bag_record"), "-o", str(d / "bag"), "--all", *record_args],
+                env,
+                logs,
+            ),
+            Proc(
+                "slip_detector",
+                [_exe("slipsole_detector", "slip_detector"), *sim, "-p", f"body_mass:={body_mass}"],
+                env,
+                logs,
+            ),
+            Proc(
+                "valve_controller",
+                [
+                    _exe("slipsole_valves", "valve_controller"),
+                    *sim,
+                    "-p",
+                    f"body_mass:={body_mass}",
+                    "-p",
+                    f"armed_on_start:={'true' if mode == 'armed' else 'false'}",
+                ],
+                env,
+                logs,
+            ),
+            Proc(
+                "impulse_monitor",
+                [
+                    _exe("slipsole_detector", "impulse_monitor"),
+                    *sim,
+                    "-p",
+                    f"mass:={body_mass}",
+                    "-p",
+                    f"mu:={mu_k}",
+                ],
+                env,
+                logs,
+            ),
         ]
-        plant = Proc("sole_plant", [
-            _exe("slipsole_sim", "sole_plant"), "--ros-args",
-            "-p", f"scenario:={scenario}", "-p", "scenario_valves:=false",
-            "-p", "exit_when_done:=true", "-p", "lockstep:=true",
-            "-p", "real_time_factor:=1.0",
-            # every stream the recorder must catch from the first sample on
-            "-p", "wait_for_subscribers:=[imu>=2, wall_strain>=2, ground_wrench>=2, truth, "
-                  "valve_state>=2, bladder_0/pressure, bladder_3/pressure, slip_state>=2, "
-                  "valve_command>=2]",
-            "-p", "wait_for_publishers:=[slip_state, valve_controller/state, valve_command]",
-            *plant_args,
-        ], env, logs)
+        plant = Proc(
+            "sole_plant",
+            [
+                _exe("slipsole_sim", "sole_plant"),
+                "--ros-args",
+                "-p",
+                f"scenario:={scenario}",
+                "-p",
+                "scenario_valves:=false",
+                "-p",
+                "exit_when_done:=true",
+                "-p",
+                "lockstep:=true",
+                "-p",
+                "real_time_factor:=1.0",
+                # every stream the recorder must catch from the first sample on
+                "-p",
+                "wait_for_subscribers:=[imu>=2, wall_strain>=2, ground_wrench>=2, truth, "
+                "valve_state>=2, bladder_0/pressure, bladder_3/pressure, slip_state>=2, "
+                "valve_command>=2]",
+                "-p",
+                "wait_for_publishers:=[slip_state, valve_controller/state, valve_command]",
+                *plant_args,
+            ],
+            env,
+            logs,
+        )
         t0 = time.monotonic()
         try:
             plant.p.wait(timeout)
@@ -123,27 +179,23 @@ class _TruthResult:
 
 
 def read_bag(bag: str) -> dict:
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    """The demo's topics of a recorded run: {topic: [decoded messages]} (slipsole_bags reader,
+    the project's one type registration)."""
+    from slipsole_bags.bagio import BagReader
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    msgdir = Path(package_share("..", "..", "slipsole_msgs", "msg"))
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        msgdir = Path(get_package_share_directory("slipsole_msgs")) / "msg"
-    except Exception:  # noqa: BLE001
-        pass
-    types = {}
-    for f in sorted(msgdir.glob("*.msg")):
-        types.update(get_types_from_msg(f.read_text(), f"slipsole_msgs/msg/{f.stem}"))
-    store.register(types)
-    want = {"truth", "slip_state", "valve_command", "valve_state", "ground_wrench",
-            "friction_impulse"}
+    want = {
+        "truth",
+        "slip_state",
+        "valve_command",
+        "valve_state",
+        "ground_wrench",
+        "friction_impulse",
+    }
     out = {k: [] for k in want}
-    with AnyReader([Path(bag)], default_typestore=store) as r:
-        conns = [c for c in r.connections if c.topic.lstrip("/") in want]
-        for c, ts, raw in r.messages(connections=conns):
-            out[c.topic.lstrip("/")].append(r.deserialize(raw, c.msgtype))
+    with BagReader(bag) as r:
+        topics = [t.name for t in r.topics.values() if t.name.lstrip("/") in want]
+        for msg, obj in r.decoded(topics):
+            out[msg.topic.lstrip("/")].append(obj)
     return out
 
 
@@ -157,16 +209,19 @@ def analyse(bag: str, sc, onset: float | None = None) -> dict:
     the disarmed run's onset: the valves' impact can bounce the sole off the floor and
     split the armed run's own truth segments)."""
     from slipsole_detector import impulse as imp
-
     from slipsole_sim import gait
+
     m = read_bag(bag)
     tr = sorted(m["truth"], key=lambda x: _t(x.header.stamp))
     t = np.array([_t(x.header.stamp) for x in tr])
-    cols = {"t": t, "vx2": np.array([x.m2_velocity[0] for x in tr]),
-            "x2": np.array([x.m2_position[0] for x in tr]),
-            "normal_ground": np.array([x.normal_force_ground for x in tr]),
-            "friction_ground": np.array([x.friction_force_ground for x in tr]),
-            "locked_ground": np.array([1.0 if x.stuck_ground else 0.0 for x in tr])}
+    cols = {
+        "t": t,
+        "vx2": np.array([x.m2_velocity[0] for x in tr]),
+        "x2": np.array([x.m2_position[0] for x in tr]),
+        "normal_ground": np.array([x.normal_force_ground for x in tr]),
+        "friction_ground": np.array([x.friction_force_ground for x in tr]),
+        "locked_ground": np.array([1.0 if x.stuck_ground else 0.0 for x in tr]),
+    }
     truth = gait.annotate_truth(_TruthResult(cols, sc.setup), sc.setup)
     if onset is None:
         onset = truth["onset_time"]
@@ -217,8 +272,10 @@ def analyse(bag: str, sc, onset: float | None = None) -> dict:
 
 def figure(out: Path, bags: dict, sc):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     for mode, style in (("disarmed", "--"), ("armed", "-")):
         m = read_bag(bags[mode])
@@ -233,8 +290,10 @@ def figure(out: Path, bags: dict, sc):
         if opens:
             ax[0].axvline(min(opens), color="r", lw=0.8, label="valve command (armed)")
     ax[0].axhline(0.5, color="k", lw=0.6, ls="-.", label="0.5 m/s: dangerous")
-    ax[0].set(ylabel="sole speed over the floor [m/s]",
-              title="heel-strike slip on a contaminated floor: controller armed vs disarmed")
+    ax[0].set(
+        ylabel="sole speed over the floor [m/s]",
+        title="heel-strike slip on a contaminated floor: controller armed vs disarmed",
+    )
     ax[0].legend(fontsize=8)
     ax[1].set(xlabel="time from heel strike [s]", ylabel="ground normal force [N]")
     ax[1].legend(fontsize=8)
@@ -254,16 +313,24 @@ def main(argv=None):
     body = float(sc.setup.meta["body_mass"])
     mu_k = float(sc.setup.params.ground_friction.mu_k)
     v = sc.setup.params.valves
-    report = {"scenario": sc.name, "scenario_file": str(a.scenario),
-              "valve_flow": {"flow_multiplier": v.flow_multiplier, "lohms_per_valve": v.lohms,
-                             "note": f"{v.flow_multiplier:g}x the thesis prototype's flow "
-                                     "(its 400 ms deflation is too slow to help, Fig. 3.19)"},
-              "floor": {"mu_s": sc.setup.params.ground_friction.mu_s, "mu_k": mu_k},
-              "body_mass_kg": body}
+    report = {
+        "scenario": sc.name,
+        "scenario_file": str(a.scenario),
+        "valve_flow": {
+            "flow_multiplier": v.flow_multiplier,
+            "lohms_per_valve": v.lohms,
+            "note": f"{v.flow_multiplier:g}x the thesis prototype's flow "
+            "(its 400 ms deflation is too slow to help, Fig. 3.19)",
+        },
+        "floor": {"mu_s": sc.setup.params.ground_friction.mu_s, "mu_k": mu_k},
+        "body_mass_kg": body,
+    }
     bags, walls = {}, {}
     for mode in MODES:
-        log(f"[{mode}] starting sole_plant, slip_detector, valve_controller, impulse_monitor, "
-            f"bag_record ...")
+        log(
+            f"[{mode}] starting sole_plant, slip_detector, valve_controller, impulse_monitor, "
+            f"bag_record ..."
+        )
         run = run_mode(mode, Path(a.scenario), out, body, mu_k)
         bags[mode], walls[mode] = run["bag"], run["wall_seconds"]
         log(f"[{mode}] done in {run['wall_seconds']:.1f} s")
@@ -273,15 +340,17 @@ def main(argv=None):
         report[mode]["wall_seconds"] = walls[mode]
     (out / "report.json").write_text(json.dumps(jsonable(report), indent=2))
     figure(out, bags, sc)
-    rows = [("detection latency [ms]", "detection_latency_s", 1e3),
-            ("actuation after onset [ms]", "actuation_after_onset_s", 1e3),
-            ("actuated", "actuated", None),
-            ("peak slip velocity [m/s]", "peak_slip_velocity_mps", 1),
-            ("slip distance [cm]", "slip_distance_m", 100),
-            ("stopping time [ms]", "stopping_time_s", 1e3),
-            ("net velocity change [m/s]", "net_velocity_change_mps", 1),
-            ("peak COF", "peak_cof", 1),
-            ("dangerous", "dangerous", None)]
+    rows = [
+        ("detection latency [ms]", "detection_latency_s", 1e3),
+        ("actuation after onset [ms]", "actuation_after_onset_s", 1e3),
+        ("actuated", "actuated", None),
+        ("peak slip velocity [m/s]", "peak_slip_velocity_mps", 1),
+        ("slip distance [cm]", "slip_distance_m", 100),
+        ("stopping time [ms]", "stopping_time_s", 1e3),
+        ("net velocity change [m/s]", "net_velocity_change_mps", 1),
+        ("peak COF", "peak_cof", 1),
+        ("dangerous", "dangerous", None),
+    ]
 
     def fmt(x, k):
         if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -289,12 +358,15 @@ def main(argv=None):
         if k is None:
             return "yes" if x else "no"
         return f"{x * k:.3g}"
+
     print()
     print(f"SlipSole demo: {sc.name}; valves {report['valve_flow']['note']}")
     print(f"{'':28s} {'armed':>10s} {'disarmed':>10s}")
     for label, key, k in rows:
-        print(f"{label:28s} {fmt(report['armed'].get(key), k):>10s} "
-              f"{fmt(report['disarmed'].get(key), k):>10s}")
+        print(
+            f"{label:28s} {fmt(report['armed'].get(key), k):>10s} "
+            f"{fmt(report['disarmed'].get(key), k):>10s}"
+        )
     print(f"\nwrote {out / 'report.json'}, {out / 'slip.png'}, bags in {out}/armed|disarmed/bag")
     return 0
 
