@@ -84,6 +84,7 @@ LOAD_VARIANTS = (
 )
 
 
+@pytest.mark.slow  # every recording / three load variants: ~20-50 s
 def test_the_result_does_not_hinge_on_the_derived_load(baseline, tmp_path):
     """GRF peaks 1.0 / 1.2 BW, stance timing +-20 ms, centre of pressure +-2.5 cm: the share
     of steps with a declared slip and with a valve firing moves by at most 10 points.
@@ -113,6 +114,7 @@ def folder_report(tmp_path_factory):
     return out, E.evaluate_folder(FIXTURE, out, variants=("baseline",))
 
 
+@pytest.mark.slow  # every recording / three load variants: ~20-50 s
 def test_every_recording_is_evaluated_with_json_and_figures(folder_report):
     out, rep = folder_report
     names = {r.name for r in E.CATALOGUE}
@@ -134,6 +136,7 @@ def test_every_recording_is_evaluated_with_json_and_figures(folder_report):
 # The bar of issue 9, part 3. It FAILS with the current detector (measured: a slip declared
 # and the valves fired on every one of the 273 real steps; docs/real-gait.md). It is
 # expected to fail until the detector redesign lands; strict, so that it flips then.
+@pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
     reason="the current detector declares a slip on ~100 % of "
