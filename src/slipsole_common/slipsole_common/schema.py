@@ -110,7 +110,12 @@ def param(
     if factory is not None:
         return dataclasses.field(default_factory=factory, metadata=meta)
     if isinstance(default, list):
-        return dataclasses.field(default_factory=lambda d=tuple(default): list(d), metadata=meta)
+        items = tuple(default)
+
+        def copy_default() -> list:
+            return list(items)
+
+        return dataclasses.field(default_factory=copy_default, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
 
 
