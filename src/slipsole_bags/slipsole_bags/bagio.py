@@ -37,7 +37,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path, PurePath
-from typing import NamedTuple
+from typing import NamedTuple, TypeAlias
 
 import numpy as np
 import yaml
@@ -50,6 +50,10 @@ from .sqlite_io import Sqlite3Scan, Sqlite3Writer
 from .types import DefinitionError, TypeRegistry, normalize_type
 
 log = logging.getLogger("slipsole_bags")
+
+# one storage file being read: the two formats share problems, counts, out_of_order,
+# duplicates, messages() and close(); the rest is told apart with isinstance
+StorageScan: TypeAlias = McapScan | Sqlite3Scan
 
 METADATA = "metadata.yaml"
 STATE_KEY = "slipsole_bags.state"
@@ -177,7 +181,7 @@ class BagReader:
         self.files: list[Path] = []
         self.topics: dict[tuple, Topic] = {}
         self.registry = TypeRegistry()
-        self._scans: list[tuple[Path, object, dict]] = []  # (file, scan, local id -> Topic)
+        self._scans: list[tuple[Path, StorageScan, dict]] = []  # (file, scan, local id -> Topic)
         self._tmpdirs: list[str] = []
         self._reported: set = set()
         if not self.path.exists():
@@ -297,7 +301,7 @@ class BagReader:
                 raise BagError(
                     f"bag {self.path}: no metadata.yaml and no storage files (.mcap, .db3) in it"
                 )
-            kinds = {self._storage_of(p) for p in present}
+            kinds = {k for p in present if (k := self._storage_of(p))}
             if len(kinds) > 1:
                 self.problem(
                     "warning", f"storage files of several kinds in {self.path}: {sorted(kinds)}"
@@ -336,7 +340,7 @@ class BagReader:
                 self.problem("error", f"{f.name}: cannot decompress ({exc})")
                 return
         try:
-            scan = McapScan(src) if kind == "mcap" else Sqlite3Scan(src)
+            scan: StorageScan = McapScan(src) if kind == "mcap" else Sqlite3Scan(src)
         except (McapFormatError, ValueError, OSError) as exc:
             self.problem("error", f"{f.name}: cannot be read: {exc}")
             return
@@ -344,7 +348,7 @@ class BagReader:
             self.problem(sev, text.replace(src.name, f.name) if src != f else text)
         scan.problems.clear()
         mapping = {}
-        if kind == "mcap":
+        if isinstance(scan, McapScan):
             for cid, ch in scan.channels.items():
                 schema = scan.schemas.get(ch["schema_id"])
                 stored = schema[0] if schema else ""
@@ -398,7 +402,7 @@ class BagReader:
                 f"{f.name}: {scan.counts[local]} messages of an undeclared "
                 f"channel/topic id {local} cannot be attributed to a topic",
             )
-        if self.ros_distro is None and getattr(scan, "ros_distro", None):
+        if self.ros_distro is None and isinstance(scan, Sqlite3Scan) and scan.ros_distro:
             self.ros_distro = scan.ros_distro
         self._scans.append((f, scan, mapping))
 
@@ -629,15 +633,16 @@ class BagReader:
 
     @property
     def duration_ns(self) -> int:
-        if self.start_ns is None:
+        start, end = self.start_ns, self.end_ns
+        if start is None or end is None:
             return 0
-        return self.end_ns - self.start_ns
+        return end - start
 
     def select(self, topics=None) -> list[Topic]:
         """Topics of the bag matching ``topics`` (names; None = all); missing names warned."""
         if topics is None:
             return list(self.topics.values())
-        out = []
+        out: list[Topic] = []
         for name in topics:
             found = [t for t in self.topics.values() if _same_topic(t.name, name)]
             if not found:
@@ -905,8 +910,8 @@ class BagWriter:
         self.custom_data = dict(custom_data or {})
         self._topics: list[_WTopic] = []
         self._files: list[dict] = []
-        self._file = None
-        self._pending_since = None
+        self._file: McapWriter | Sqlite3Writer  # the open storage file, set by _open_file
+        self._pending_since: float | None = None
         self.closed = False
         self._open_file()
         self.write_metadata()
@@ -931,13 +936,14 @@ class BagWriter:
 
     def _declare(self, t: _WTopic):
         qos_text = qosmod.dump_profiles_string(t.qos)
-        if self.storage == "mcap":
+        f = self._file
+        if isinstance(f, McapWriter):
             sid = self._schema_ids.get(t.type)
             if sid is None:
                 sid = len(self._schema_ids) + 1
                 self._schema_ids[t.type] = sid
-                self._file.add_schema(sid, t.type, t.msgdef_encoding or "ros2msg", t.msgdef)
-            self._file.add_channel(
+                f.add_schema(sid, t.type, t.msgdef_encoding or "ros2msg", t.msgdef)
+            f.add_channel(
                 t.id,
                 sid,
                 t.name,
@@ -945,7 +951,7 @@ class BagWriter:
                 {"offered_qos_profiles": qos_text, "topic_type_hash": t.type_hash},
             )
         else:
-            self._file.add_topic(
+            f.add_topic(
                 t.id,
                 t.name,
                 t.type,
@@ -958,7 +964,7 @@ class BagWriter:
 
     def _close_file(self):
         meta = self._metadata_text(closed=True)
-        if self.storage == "mcap":
+        if isinstance(self._file, McapWriter):
             self._file.close({"rosbag2": {"serialized_metadata": meta}})
         else:
             self._file.close(self.VERSION, meta)
@@ -1000,7 +1006,7 @@ class BagWriter:
     def set_qos(self, topic_id: int, qos: list):
         t = self._topics[topic_id - 1]
         t.qos = list(qos)
-        if self.storage == "sqlite3":
+        if isinstance(self._file, Sqlite3Writer):
             self._file.update_qos(topic_id, qosmod.dump_profiles_string(t.qos))
         self.write_metadata()
 

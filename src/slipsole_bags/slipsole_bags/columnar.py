@@ -20,7 +20,7 @@ malformed message) raises ``Unsupported``; the caller then decodes that topic pe
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -77,8 +77,8 @@ class _Leaf:
 
 @dataclass
 class _Layout:
-    leaves: list = field(default_factory=list)
-    static: np.ndarray | None = None  # bool mask of bytes that define the layout
+    leaves: list[_Leaf]
+    static: np.ndarray  # bool mask of bytes that define the layout
 
 
 class _Walker:
@@ -332,7 +332,8 @@ def decode_columns(fielddefs: dict, topic: str, typename: str, raw, fields=None)
         return cols
     lengths = raw.length
     remaining = np.arange(n)
-    groups = []
+    # (message indices, their copied columns, layout, little endian) per distinct layout
+    groups: list[tuple[np.ndarray, np.ndarray, _Layout, bool]] = []
     while remaining.size:
         if len(groups) >= MAX_GROUPS:
             raise Unsupported(f"more than {MAX_GROUPS} distinct layouts")
@@ -375,7 +376,7 @@ def decode_columns(fielddefs: dict, topic: str, typename: str, raw, fields=None)
             if all(v == vals[0] for v in vals):
                 cols._text[path] = vals[0]
             else:
-                per = [None] * n
+                per: list[object] = [None] * n
                 for (members, _r, _lay, _l), v in zip(groups, vals):
                     for i in members:
                         per[i] = v
@@ -392,9 +393,9 @@ def decode_columns(fielddefs: dict, topic: str, typename: str, raw, fields=None)
         else:
             out = np.empty(n, dtype=object)
             for members, rows, lay, little in groups:
-                vals = _extract(rows, lay.leaves[k], little)
+                group_vals = _extract(rows, lay.leaves[k], little)
                 for j, i in enumerate(members):
-                    out[i] = vals[j]
+                    out[i] = group_vals[j]
             cols._num[path] = out
     return cols
 

@@ -20,6 +20,7 @@ import os
 import struct
 import zlib
 from dataclasses import dataclass, field
+from typing import BinaryIO
 
 import numpy as np
 from numba import njit
@@ -412,22 +413,30 @@ class McapScan:
         self.complete = False  # footer found
         self.library = ""
         self._last: dict[int, int] = {}
-        self._file = None
-        self._mm = None
+        self._file: BinaryIO | None = None
+        self._mm: mmap.mmap | None = None  # the file, mapped from _open() until close()
         self._open()
 
     def _problem(self, severity, text):
         self.problems.append((severity, f"{os.path.basename(self.path)}: {text}"))
 
     def _open(self):
-        self._file = open(self.path, "rb")  # noqa: SIM115 - closed in close()
-        size = os.fstat(self._file.fileno()).st_size
+        f = open(self.path, "rb")  # noqa: SIM115 - closed in close()
+        self._file = f
+        size = os.fstat(f.fileno()).st_size
         if size == 0:
             raise McapFormatError(f"{self.path} is empty")
-        self._mm = mmap.mmap(self._file.fileno(), 0, access=mmap.ACCESS_READ)
-        if self._mm[:8] != MAGIC:
+        mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        self._mm = mm
+        if mm[:8] != MAGIC:
             raise McapFormatError(f"{self.path} is not an MCAP file (bad magic)")
         self._scan(size)
+
+    def _map(self) -> mmap.mmap:
+        """The mapped file; an error once the scan is closed."""
+        if self._mm is None:
+            raise ValueError(f"{self.path}: the scan is closed")
+        return self._mm
 
     def close(self):
         if self._mm is not None:
@@ -439,7 +448,7 @@ class McapScan:
 
     # -- scanning
     def _scan(self, size: int):
-        mm = self._mm
+        mm = self._map()
         pos = 8
         data_end = False
         loose: Segment | None = None
@@ -550,7 +559,7 @@ class McapScan:
         self._last[cid] = log_time
 
     def _chunk_header(self, pos, length):
-        mm = self._mm
+        mm = self._map()
         start, end, usize, crc = _CHUNK_HEAD.unpack_from(mm, pos + 9)
         comp, p = _read_string(mm[pos + 9 + 28 : pos + 9 + 28 + 4 + 16], 0)
         p = pos + 9 + 28 + p
@@ -585,7 +594,7 @@ class McapScan:
 
     def _load(self, seg: Segment):
         """Decompressed record bytes of a segment, or None (with a problem) if damaged."""
-        raw = self._mm[seg.data_offset : seg.data_offset + seg.data_length]
+        raw = self._map()[seg.data_offset : seg.data_offset + seg.data_length]
         try:
             data = _decompress(seg.compression, raw, seg.usize, partial=seg.kind == "partial")
         except Exception as exc:  # noqa: BLE001 - any codec error means a damaged chunk
@@ -657,7 +666,7 @@ class McapScan:
 
     def _resync(self, pos, size) -> int:
         """Next offset where a valid chunk record starts (or the file end)."""
-        mm = self._mm
+        mm = self._map()
         while True:
             pos = mm.find(bytes([OP_CHUNK]), pos)
             if pos < 0 or pos + 9 + 40 > size:
@@ -682,7 +691,7 @@ class McapScan:
     def segment_messages(self, seg: Segment) -> list[tuple[int, int, bytes]]:
         """(log_time, channel_id, data) of one segment, sorted by log time (stable)."""
         buf, lt, ch, off, ln = self.segment_index(seg)
-        raw = buf.tobytes() if seg.kind != "loose" else self._mm
+        raw = buf.tobytes() if seg.kind != "loose" else self._map()
         return [
             (t, c, raw[o : o + n])
             for t, c, o, n in zip(lt.tolist(), ch.tolist(), off.tolist(), ln.tolist())
@@ -696,7 +705,7 @@ class McapScan:
         ends the segment there.
         """
         if seg.kind == "loose":
-            buf = np.frombuffer(self._mm, dtype=np.uint8)
+            buf = np.frombuffer(self._map(), dtype=np.uint8)
             rows = np.array(
                 [(t, cid, off, n) for t, cid, off, n in seg.loose], dtype=np.int64
             ).reshape(-1, 4)

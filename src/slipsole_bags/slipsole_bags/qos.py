@@ -190,7 +190,7 @@ def adapt_request_to_offers(offers: list[dict], depth: int = 1000) -> tuple[dict
     Reliable only if all publishers are reliable, transient local only if all are; history
     keep_last(depth). Returns (profile, warnings).
     """
-    warnings = []
+    warnings: list[str] = []
     request = default_profile(depth)
     if not offers:
         return request, warnings

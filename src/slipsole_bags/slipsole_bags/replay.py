@@ -162,8 +162,9 @@ class Player:
             preload = size <= PRELOAD_BYTES
         self.preload = preload
         self.realtime = realtime
-        self.realtime_error = None
-        self._preloaded = None
+        self.realtime_error: str | None = None
+        # (stamp_ns, (topic, type), data) of the selected messages, when preloaded
+        self._preloaded: list[tuple[int, tuple[str, str], bytes]] | None = None
         start = reader.start_ns
         if start is None:
             raise ReplayError(f"bag {reader.path} has no messages")
@@ -181,7 +182,7 @@ class Player:
         self.published = 0
         self.loops = 0
         self._t0 = 0.0
-        self._next_clock = None
+        self._next_clock: float | None = None  # monotonic time of the next clock tick
 
     # -- reading ahead
     def _items(self):
@@ -229,8 +230,9 @@ class Player:
         while True:
             if self.stop.is_set():
                 return False
-            clock_first = self._next_clock is not None and self._next_clock <= due
-            target = self._next_clock if clock_first else due
+            next_clock = self._next_clock
+            clock_first = next_clock is not None and next_clock <= due
+            target = next_clock if next_clock is not None and clock_first else due
             rem = target - mono()
             if rem > SPIN_S:
                 time.sleep(min(rem - SPIN_S, 0.05))
@@ -240,7 +242,9 @@ class Player:
                 pass
             if clock_first:
                 self.publish_clock(self.bag_time_ns(target))
-                self._next_clock += self.clock_period
+                # a tick is due only when a clock is published, so clock_period is set
+                assert self.clock_period is not None
+                self._next_clock = target + self.clock_period
                 continue
             return True
 

@@ -18,8 +18,12 @@ import shutil
 import sqlite3
 import struct
 import tempfile
+from typing import TypeAlias
 
 SCHEMA_VERSION = 4
+
+# one value of an sqlite3 record (NULL, INTEGER, REAL, BLOB, TEXT)
+SqlValue: TypeAlias = int | float | bytes | str | None
 
 _SCHEMA = """
 CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
@@ -150,19 +154,26 @@ class Sqlite3Scan:
         self.problems: list[tuple[str, str]] = []
         self.topics: dict[int, dict] = {}
         self.definitions: dict[str, tuple[str, str, str]] = {}
-        self.schema_version = None
-        self.ros_distro = None
-        self.metadata_text = None
+        self.schema_version: int | None = None
+        self.ros_distro: str | None = None
+        self.metadata_text: str | None = None
         self.counts: dict[int, int] = {}
         self.out_of_order: dict[int, int] = {}
         self.duplicates: dict[int, int] = {}
-        self._tmpdir = None
-        self._db = None
-        self._salvaged = None  # list of (timestamp, rowid, topic_id, data) when carved
+        self._tmpdir: str | None = None
+        self._db: sqlite3.Connection | None = None  # None when closed or salvaged
+        # (timestamp, rowid, topic_id, data) of every message, when carved page by page
+        self._salvaged: list[tuple[int, int, int, bytes]] | None = None
         self._open()
 
     def _problem(self, severity, text):
         self.problems.append((severity, f"{os.path.basename(self.path)}: {text}"))
+
+    def _conn(self) -> sqlite3.Connection:
+        """The open database; an error once closed (a salvaged file has none)."""
+        if self._db is None:
+            raise ValueError(f"{self.path}: no open database (closed, or salvaged)")
+        return self._db
 
     def close(self):
         if self._db is not None:
@@ -202,9 +213,10 @@ class Sqlite3Scan:
         else:
             uri = f"file:{path}?immutable=1"
         try:
-            self._db = sqlite3.connect(uri, uri=True, check_same_thread=False)
+            db = sqlite3.connect(uri, uri=True, check_same_thread=False)
+            self._db = db
             self._read_tables()
-            check = self._db.execute("PRAGMA quick_check").fetchone()
+            check = db.execute("PRAGMA quick_check").fetchone()
             if check is None or check[0] != "ok":
                 raise sqlite3.DatabaseError(f"integrity check: {check[0] if check else '?'}")
             self._quality_sql()
@@ -223,7 +235,7 @@ class Sqlite3Scan:
             self._carve(path)
 
     def _read_tables(self):
-        db = self._db
+        db = self._conn()
         tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if not {"topics", "messages"} <= tables:
             raise sqlite3.DatabaseError("missing the topics or messages table")
@@ -260,7 +272,7 @@ class Sqlite3Scan:
                 self.metadata_text = row[0]
 
     def _quality_sql(self):
-        db = self._db
+        db = self._conn()
         for tid, n in db.execute("SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id"):
             self.counts[tid] = n
         # storage order is insertion (id) order; out of order = a timestamp smaller than the
@@ -282,8 +294,9 @@ class Sqlite3Scan:
             for ts, _rowid, tid, data in self._salvaged:
                 yield ts, tid, data
             return
+        db = self._conn()
         try:
-            for tid, ts, data in self._db.execute(
+            for tid, ts, data in db.execute(
                 "SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id"
             ):
                 yield ts, tid, bytes(data)
@@ -295,8 +308,9 @@ class Sqlite3Scan:
         if self._salvaged is not None:
             rows = [(ts, data) for ts, _rowid, t, data in self._salvaged if t == tid]
         else:
+            db = self._conn()
             try:
-                rows = self._db.execute(
+                rows = db.execute(
                     "SELECT timestamp, data FROM messages WHERE topic_id = ? "
                     "ORDER BY timestamp, id",
                     (tid,),
@@ -392,7 +406,7 @@ def _record(payload: bytes):
         t, p = _varint(payload, p)
         types.append(t)
     pos = hsize
-    out = []
+    out: list[SqlValue] = []
     for t in types:
         if t == 0:
             out.append(None)

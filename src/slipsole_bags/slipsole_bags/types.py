@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import os
 from pathlib import Path, PurePosixPath
+from typing import Literal
 
 from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
@@ -287,7 +288,7 @@ def header_stamp_ns(data: bytes) -> int | None:
     if len(data) < 12:
         return None
     little = data[1] == 1
-    order = "little" if little else "big"
+    order: Literal["little", "big"] = "little" if little else "big"
     sec = int.from_bytes(data[4:8], order, signed=True)
     nsec = int.from_bytes(data[8:12], order)
     return sec * 1_000_000_000 + nsec
