@@ -25,7 +25,7 @@ from .run_model import HOLDOUT_REFINE
 
 
 def single_specs(models, opts) -> list:
-    specs = []
+    specs: list[Spec | tuple[str, str, str]] = []  # a model, or ("skip", effect, why)
     sensors = []
     for m in models:
         for s in m.sensors:

@@ -150,6 +150,7 @@ def diagnose(run: MeasuredRun, model: RunModel | None, pred: dict | None = None)
             and (lr is None or band(lr))
         ):
             r = lr if lr is not None else rr
+            assert r is not None  # one of the two ratios is set (the condition above)
             unit = model.channels_by_name[n].unit
             out.append(
                 Diagnosis(

@@ -131,16 +131,16 @@ def fit_spec(
         return prob.fit_vector(spec, x)
 
     # starts: given values for already-named effects, a quasi-random grid for the new one
-    base_u = []
+    start_u: list[float] = []
     new_idx = []
     for i, (name, sensor, p) in enumerate(free):
         sv = (start_vals or {}).get((name, sensor), {})
         if p.name in sv:
-            base_u.append(p.to_u(sv[p.name]))
+            start_u.append(p.to_u(sv[p.name]))
         else:
-            base_u.append(0.5)
+            start_u.append(0.5)
             new_idx.append(i)
-    base_u = np.array(base_u)
+    base_u = np.array(start_u)
     starts = []
     if new_idx:
         d = len(new_idx)
@@ -253,7 +253,7 @@ def confidence_intervals(
     nf = len(free)
     N, k = J.shape
     s2 = float(np.sum(z**2)) / max(N - k, 1) * correlation_factor
-    ci = {}
+    ci: dict[tuple[str, str | None], dict[str, list[float]]] = {}
     cov_u = None
     try:
         cov = np.linalg.pinv(J.T @ J) * s2

@@ -421,11 +421,11 @@ def read_bag_run(bag, scenario_path) -> MeasuredRun:
     with reader:
         # the topics read, in the order the bag declares them
         wanted, fields = {}, {}
-        for t in reader.topics.values():
-            what = _bag_source(t.name, t.type, topics)
+        for topic in reader.topics.values():
+            what = _bag_source(topic.name, topic.type, topics)
             if what is not None:
-                wanted[t.name] = what
-                fields[t.name] = _BAG_FIELDS[t.type]
+                wanted[topic.name] = what
+                fields[topic.name] = _BAG_FIELDS[topic.type]
         cols = reader.columns(list(wanted), fields=fields)
         notes += [f"bag: {p.text}" for p in reader.problems if p.severity in ("error", "warning")]
     # {key: [(first log time, topic order, stamps, log times, values)]}
@@ -475,7 +475,7 @@ def read_bag_run(bag, scenario_path) -> MeasuredRun:
             fld = key.split(".", 1)[1]
             raw_ch[key] = Channel("pressure", fld, "Pa", t, v[:, 0].copy())
             continue
-        fields = (
+        key_fields = (
             _WRENCH_FIELDS.get(key)
             or {
                 "imu_accel": SENSOR_FIELDS["imu_accel"][0],
@@ -483,10 +483,10 @@ def read_bag_run(bag, scenario_path) -> MeasuredRun:
                 "imu_orientation": ("pitch",),
             }[key]
         )
-        for j, fld in enumerate(fields):
-            raw_ch[f"{key}.{fld}"] = Channel(
-                key, fld, _expected_unit(key, fld), t.copy(), v[:, j].copy()
-            )
+        for j, fld in enumerate(key_fields):
+            unit = _expected_unit(key, fld)
+            assert unit is not None  # every sensor a bag topic maps to has a unit
+            raw_ch[f"{key}.{fld}"] = Channel(key, fld, unit, t.copy(), v[:, j].copy())
     return _finish(doc, raw_ch, commands, str(bag), "bag", notes)
 
 

@@ -100,7 +100,7 @@ def _noise_std(v, window, max_lag, degree, truncate, stride, rounds):
     QSQ = [Q @ Q] + [Q @ (np.eye(window, k=k) + np.eye(window, k=-k)) @ Q for k in range(1, K + 1)]
     T = np.array([[np.trace(M, offset=k) for M in QSQ] for k in range(K + 1)])
     use = np.argsort(s2)[: max(2, len(s2) // 4)]
-    sig2 = None
+    sig2: float | None = None
     for _ in range(rounds):
         q = res[use]
         c = np.array([np.mean(np.sum(q[:, : window - k] * q[:, k:], axis=1)) for k in range(K + 1)])
@@ -137,4 +137,6 @@ def _noise_std(v, window, max_lag, degree, truncate, stride, rounds):
         if len(acc) < 2 or np.array_equal(acc, use):
             break
         use = acc
+    if sig2 is None:
+        raise ValueError(f"noise estimate: rounds must be >= 1, got {rounds}")
     return float(math.sqrt(max(sig2, 0.0))), rho

@@ -169,8 +169,11 @@ def overlay_figure(report: Report, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     traces = report.traces
-    ranked = sorted(traces, key=lambda n: -report.ratio_before[n])
-    names = [n for n in ranked if report.ratio_before[n] > 1.1][:4] or ranked[:1]
+    ratio_before, ratio_after = report.ratio_before, report.ratio_after
+    if ratio_before is None or ratio_after is None:
+        raise ValueError("the overlay needs a fitted report (ratio_before, ratio_after)")
+    ranked = sorted(traces, key=lambda n: -ratio_before[n])
+    names = [n for n in ranked if ratio_before[n] > 1.1][:4] or ranked[:1]
     fig, axes = plt.subplots(2, len(names), figsize=(4.2 * len(names), 6.0), squeeze=False)
     for j, n in enumerate(names):
         tr = traces[n]
@@ -188,14 +191,14 @@ def overlay_figure(report: Report, path: Path) -> None:
             tr.residual_before,
             color="tab:red",
             lw=0.5,
-            label=f"before: rms {report.ratio_before[n]:.2f} x floor",
+            label=f"before: rms {ratio_before[n]:.2f} x floor",
         )
         ax.plot(
             tr.t,
             tr.residual_after,
             color="tab:blue",
             lw=0.5,
-            label=f"after: rms {report.ratio_after[n]:.2f} x floor",
+            label=f"after: rms {ratio_after[n]:.2f} x floor",
         )
         ax.axhline(1, color="k", lw=0.5, ls=":")
         ax.axhline(-1, color="k", lw=0.5, ls=":")

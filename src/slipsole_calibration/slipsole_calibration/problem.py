@@ -61,7 +61,7 @@ class Problem:
             vals.setdefault((name, sensor), {})[p.name] = p.from_u(float(u))
         offsets = np.asarray(x[nf:]) * self.off_scale
         plant = []
-        delays = {}
+        delays: dict[str, float] = {}  # sensor -> delay (s)
         for name, sensor in spec.effects:
             v = CATALOGUE[name].full_values(vals.get((name, sensor), {}))
             if CATALOGUE[name].kind == "plant":

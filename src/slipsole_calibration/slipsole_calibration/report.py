@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -100,7 +101,7 @@ class Candidate:
 
     def to_dict(self) -> dict:
         if self.status is not None:
-            d = {"name": self.name, "status": self.status}
+            d: dict[str, object] = {"name": self.name, "status": self.status}
             if self.nfev is not None:
                 d.update(nfev=self.nfev, seconds=self.seconds)
             return d
@@ -265,8 +266,17 @@ class Report:
         return cls(**kw)
 
 
+@runtime_checkable
+class _ToDict(Protocol):
+    """A report row (Diagnosis, Discrepancy, NamedEffect, Candidate, PhaseRow)."""
+
+    def to_dict(self) -> dict: ...
+
+
 def _plain(v):
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        if not isinstance(v, _ToDict):
+            raise TypeError(f"{type(v).__name__} in a report has no to_dict()")
         return v.to_dict()
     if isinstance(v, dict):
         return {k: _plain(x) for k, x in v.items()}

@@ -18,11 +18,11 @@ from collections import OrderedDict
 
 import numpy as np
 
-from slipsole_sim.plant import Plant
+from slipsole_sim.plant import Plant, Result
 from slipsole_sim.sensors import SENSOR_NAMES, last_sample_index, sample_all, sensor_suite_from_dict
 
 from .effects import CATALOGUE
-from .measured import MeasuredRun
+from .measured import Channel, MeasuredRun
 from .noise import noise_estimate
 from .phases import PHASES, phase_labels
 
@@ -60,7 +60,7 @@ class RunModel:
         self.duration = self.setup.duration
         modelled = set(SENSOR_NAMES)
         self.channels = [c for c in run.channels.values() if c.sensor in modelled and len(c) > 0]
-        self.sensors = []
+        self.sensors: list[str] = []
         for c in self.channels:
             if c.sensor not in self.sensors:
                 self.sensors.append(c.sensor)
@@ -68,13 +68,13 @@ class RunModel:
             copy.deepcopy(self.scenario.sensors), "scenario.sensors"
         )
         self.rate = {}
-        for s in self.sensors:
-            rates = [c.rate for c in self.channels if c.sensor == s]
-            self.rate[s] = float(np.nanmedian(rates))
-            spec = getattr(self.lab_suite, s)
-            if abs(spec.rate - self.rate[s]) > 0.02 * spec.rate:
+        for sensor in self.sensors:
+            rates = [c.rate for c in self.channels if c.sensor == sensor]
+            self.rate[sensor] = float(np.nanmedian(rates))
+            spec = getattr(self.lab_suite, sensor)
+            if abs(spec.rate - self.rate[sensor]) > 0.02 * spec.rate:
                 run.notes.append(
-                    f"{s}: recorded at {self.rate[s]:.1f} Hz, scenario says "
+                    f"{sensor}: recorded at {self.rate[sensor]:.1f} Hz, scenario says "
                     f"{spec.rate:g} Hz: using the recorded rate"
                 )
         # alignment window: the clocks agree to ~ms when the run says when t = 0 was
@@ -125,13 +125,13 @@ class RunModel:
         self.floor = {n: np.full(len(self.meas[n]), self.sigma[n]) for n in self.names}
         self.last_floor = dict(self.floor)
         self.last_meas_floor = dict(self.sigma)
-        self.bias_mask = {}
+        self.bias_mask: dict[str, np.ndarray] = {}
         self.fit_dt = self.setup.params.integrator.dt
         # the last few simulations by plant effects: a finite-difference Jacobian perturbs
         # the effect parameters one by one and then the time offsets, which need the
         # unperturbed simulation again
         self._cache: OrderedDict = OrderedDict()
-        self._by_name = None
+        self._by_name: dict[str, Channel] | None = None
         self.refined = 1  # the fitting step divided by this (``refine``)
         self.labels = None
 
@@ -147,9 +147,9 @@ class RunModel:
         setup = copy.deepcopy(self.setup)
         for name, vals in plant_effects:
             CATALOGUE[name].apply(setup.params, vals)
-        truth = Plant(setup).run()
-        if not np.all(np.isfinite(truth.data)):
-            truth = None  # the candidate's parameters make the model blow up
+        result = Plant(setup).run()
+        # None: the candidate's parameters make the model blow up
+        truth: Result | None = result if np.all(np.isfinite(result.data)) else None
         self._cache[key] = (truth, setup)
         while len(self._cache) > SIM_CACHE:
             self._cache.popitem(last=False)

@@ -185,6 +185,8 @@ def generate_run(
             channels[f"{name}.{fld}"] = Channel(name, fld, st.units[j], t.copy(), v)
     cmds = [(float(t), int(mk), bool(o)) for t, mk, o in setup.valve_events]
     if truth.fired_at is not None:
+        # only the scenario's trigger fires the plant, so a firing set-up has one
+        assert setup.trigger is not None
         cmds.append((float(truth.fired_at), int(setup.trigger[2]), True))
     cmds.sort()
     out_doc = copy.deepcopy(doc)
@@ -228,7 +230,7 @@ def generated_noise(run, noise: NoiseModel | None = None) -> dict:
     noise = noise or NoiseModel()
     lab = sensor_suite_from_dict(copy.deepcopy(run.scenario().sensors), "scenario.sensors")
     out = {}
-    by_sensor = {}
+    by_sensor: dict[str, list[str]] = {}
     for k, c in run.channels.items():
         by_sensor.setdefault(c.sensor, []).append(k)
     for name, chans in by_sensor.items():  # in the stream's field order, as generated

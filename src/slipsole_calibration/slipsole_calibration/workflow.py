@@ -183,13 +183,14 @@ def _select(
 ) -> _Selection:
     """Which effect (or pair) explains the runs: the verdict and the final model."""
     models = prob.models
-    quiet = not report.discrepancies
+    discrepancies = report.discrepancies or []
+    quiet = not discrepancies
     log(
         opts,
         (
             "no channel or phase above its floor; "
             if quiet
-            else f"discrepancy in {', '.join(sorted({d.channel for d in report.discrepancies}))}; "
+            else f"discrepancy in {', '.join(sorted({d.channel for d in discrepancies}))}; "
         )
         + f"fitting {len(opts.effects)} candidate effects",
     )
@@ -236,7 +237,9 @@ def _select(
     chosen = sel.chosen[0]
     sel.final = (chosen["spec"], np.array(chosen["x"]), chosen["stats"])
     _confounded(chosen, ranked, sel.candidates, report, opts)
-    fine = fine_polish(prob, chosen, base, opts, report.model_numerical_error)
+    num_err = report.model_numerical_error
+    assert num_err is not None  # set by _numerical_floors before the selection
+    fine = fine_polish(prob, chosen, base, opts, num_err)
     if fine is not None:
         sel.chosen = [fine]
         sel.final = (fine["spec"], np.array(fine["x"]), fine["stats"])
