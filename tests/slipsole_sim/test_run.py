@@ -8,7 +8,13 @@ from simutil import SHARE, SOLE_YAML, STANDING, standing, write
 
 from slipsole_sim.firmware import Firmware
 from slipsole_sim.plant import Plant
-from slipsole_sim.run import SoleRun, TruthSampler, build_scenario, resolve_scenario
+from slipsole_sim.run import (
+    SoleRun,
+    TruthSampler,
+    build_scenario,
+    resolve_scenario,
+    scenario_pitch,
+)
 from slipsole_sim.scenarios import load_scenario
 from slipsole_sim.sensors import sample_all, sensor_suite_from_dict
 
@@ -87,7 +93,7 @@ def test_ticks_equal_batch_sample_all(tmp_path):
         sensor_suite_from_dict(sc.sensors),
         p,
         seed=sc.seed,
-        pitch=sc.setup.meta.get("pitch"),
+        pitch=scenario_pitch(sc.setup),  # what the node's bank and detector_eval use
     )
     acc = ref["imu_accel"]
     assert len(imu) == len(acc.stamps) == 250 and len(truth) == 250

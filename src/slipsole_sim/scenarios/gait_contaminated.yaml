@@ -55,6 +55,14 @@ scenario:
       foot_flat_time: [0.12, 0.18]    # stance fraction where theta reaches 0 (foot flat, ~15 %)
       heel_off_time: [0.55, 0.65]     # stance fraction where the heel rises again
       toe_off: [-1.1345, -0.9599]     # rad, -65 to -55 deg at toe-off
+    foot:                             # the rockers, the IMU and the CoP on the sole (foot.py)
+      rolling: true                   # false: the IMU only pitches, on the contact point
+      heel_pivot_x: [0.015, 0.030]    # m from the heel end: heel contact in the heel rocker
+      forefoot_pivot_x: [0.170, 0.190]  # m: metatarsal heads, pivot of the forefoot rocker
+      toe_off_cop_x: [0.200, 0.225]   # m: centre of pressure at toe off
+      imu_x: 0.10                     # m: the IMU along the sole (midfoot)
+      imu_z: 0.045                    # m: the IMU above the sole bottom (on the bladders)
+      impact_duration: [0.010, 0.020] # s: heel-strike arrest of the foot's velocity
 
     floor: contaminated               # floor used by build_gait_setup: dry | contaminated
     dry_floor:                        # shoe-floor COF, dry (Chang et al. 2001: ~0.4-0.6)

@@ -108,6 +108,8 @@ from slipsole_common import schema
 from slipsole_common.schema import param
 
 from . import engine as E
+from . import foot as F
+from .foot import FootGeometry
 from .params import ParameterError, SoleParams, load_yaml
 from .plant import Plant, Result, Setup
 
@@ -389,6 +391,7 @@ class GaitParams:
     shear: ShearProfile = field(default_factory=ShearProfile)
     heel: HeelStrike = field(default_factory=HeelStrike)
     pitch: FootPitch = field(default_factory=FootPitch)
+    foot: FootGeometry = field(default_factory=FootGeometry)
     floor: str = param(
         "dry", choices=FLOORS, desc="which floor build_gait_setup uses: dry | contaminated"
     )
@@ -477,8 +480,6 @@ def setup_from_scenario(
     setup = build_gait_setup(
         gait, sole, rng, floor=gait.floor, meta={"seed": seed, "step_index": step}
     )
-    pitch = setup.meta["tables"]["pitch"]
-    setup.meta["pitch"] = np.column_stack([pitch[:, 0], -pitch[:, 1]])
     if duration is not None:
         setup.duration = float(duration)
     return setup
@@ -627,6 +628,14 @@ def draw_step(gait: GaitParams, rng, floor: str | None = None) -> dict:
     d["floor"] = floor
     d["mu_s"] = _draw(f.mu_s, rng)
     d["mu_k"] = min(_draw(f.mu_k, rng), d["mu_s"])
+    # drawn after the rest: adding them left every earlier draw of a seeded step unchanged
+    ft = gait.foot
+    d["heel_pivot_x"] = _draw(ft.heel_pivot_x, rng)
+    d["forefoot_pivot_x"] = _draw(ft.forefoot_pivot_x, rng)
+    d["toe_off_cop_x"] = _draw(ft.toe_off_cop_x, rng)
+    d["impact_duration"] = _draw(ft.impact_duration, rng)
+    d["imu_x"] = ft.imu_x
+    d["imu_z"] = ft.imu_z
     return d
 
 
@@ -753,6 +762,23 @@ def build_gait_setup(
 
     m_foot = d["foot_mass_share"] * d["body_mass"]
     vx = d["heel_velocity_x"] * min(1.0, m_foot / (m1 + m2))
+
+    # the foot rolling over its rockers (foot.py): the IMU's motion relative to the contact
+    # point, from the heel's arrival velocity relative to the plant's landing contact
+    kin = F.imu_kinematics(
+        t, d, d["imu_x"], d["imu_z"], v0=(d["heel_velocity_x"] - vx, d["heel_velocity_y"])
+    )
+    # the load's centre of pressure and each inner wall's strain offset from the mean wall:
+    # wall i carries the share w_i of the load; its static strain is the sole's at n w_i
+    # times the load (the support curve), the mean wall's that at the load itself
+    s_fine = fine["s"]
+    cop = F.cop_position(s_fine, d)
+    nw = p.geometry.n_inner_walls
+    shares = F.wall_load_shares(cop, F.wall_positions(p.geometry.sole_length, nw))
+    H = p.geometry.bladder_height
+    f_pos = np.maximum(f_bl, 0.0)
+    gap_walls = np.interp(nw * shares * f_pos[:, None], load, gaps)
+    strain_offset = (gap_walls - gap[:, None]) / H
     initial = {
         "vx1": vx,
         "vx2": vx,
@@ -779,9 +805,22 @@ def build_gait_setup(
                 "grf": np.column_stack([tab["t"], tab["grf_z"], tab["shear"]]),  # t, Fz, Fx (N)
                 "rcof": np.column_stack([tab["t"], tab["rcof"]]),
                 "pitch": np.column_stack([tab["t"], tab["theta"]]),  # t, theta (rad)
+                # t, theta, omega, alpha, r_x, r_y, v_x, v_y, a_x, a_y: the IMU relative to
+                # the contact point (floor frame, x forward, y up; rad, m, s)
+                "imu": np.column_stack(
+                    [t, kin["theta"], kin["omega"], kin["alpha"], kin["r"], kin["v"], kin["a"]]
+                )[sel],
+                "cop": np.column_stack([t, cop, shares])[sel],  # t, x_cop (m), wall shares
             },
+            # the sensors' inputs (sensors.FootMotion, run.scenario_pitch): pitch in the
+            # sensors' (ROS) convention, + = toes down; the IMU's acceleration relative to the
+            # contact (floor frame); each inner wall's axial strain offset (m/m)
+            "pitch": np.column_stack([tab["t"], -tab["theta"]]),
         }
     )
+    if gait.foot.rolling:
+        info["imu_lever"] = np.column_stack([t, kin["a"]])[sel]
+        info["wall_strain_offset"] = np.column_stack([t, strain_offset])[sel]
     if meta:
         info.update(meta)
     return Setup(

@@ -35,7 +35,13 @@ from .params import ParameterError, SoleParams, load_yaml
 from .params import to_dict as params_to_dict
 from .plant import Plant
 from .scenarios import Scenario, package_share, scenario_from_dict
-from .sensors import SensorBank, first_sample_index, last_sample_index, sensor_suite_from_dict
+from .sensors import (
+    FootMotion,
+    SensorBank,
+    first_sample_index,
+    last_sample_index,
+    sensor_suite_from_dict,
+)
 
 CLOCK_RATE = 1000.0  # Hz: a clock tick every 1 ms of sim time (docs/graph.md)
 IMU_SENSORS = ("imu_accel", "imu_gyro", "imu_orientation")  # the Imu message's parts, lead first
@@ -144,8 +150,18 @@ class TruthSampler:
 
 
 def scenario_pitch(setup):
-    """The sole pitch profile of a scenario, as the batch tools use it (``setup.meta['pitch']``)."""
-    return (setup.meta or {}).get("pitch")
+    """The sole motion the sensors see, for the node and the batch tools alike.
+
+    ``setup.meta['pitch']`` (None, a callable or a [t, theta] table); a gait step also has
+    ``imu_lever`` and ``wall_strain_offset`` tables (the foot rolling over its rockers, the
+    load following the centre of pressure), returned together as a ``sensors.FootMotion``.
+    """
+    meta = setup.meta or {}
+    pitch = meta.get("pitch")
+    lever, strain = meta.get("imu_lever"), meta.get("wall_strain_offset")
+    if pitch is None or (lever is None and strain is None):
+        return pitch
+    return FootMotion.from_tables(pitch, lever, strain)
 
 
 def slip_onset_time(setup) -> float:

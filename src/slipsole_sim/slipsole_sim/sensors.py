@@ -370,6 +370,61 @@ class PitchProfile:
         return cls(theta, rate)
 
 
+def _table(a, what: str, min_cols: int) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.ndim != 2 or a.shape[1] < min_cols or a.shape[0] < 1:
+        raise ParameterError(what, f"table must have rows [t, ...], got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ParameterError(what, "table has non-finite values")
+    if np.any(np.diff(a[:, 0]) <= 0):
+        raise ParameterError(what, "table times must be strictly increasing")
+    return a
+
+
+class FootMotion(PitchProfile):
+    """The rolling foot as the sole's sensors see it (gait.py, foot.py).
+
+    The sole pitch (as PitchProfile) plus, optionally, ``lever``: rows ``[t, a_x, a_y]``, the
+    IMU's acceleration relative to the contact point in the floor frame (m/s^2, plant x
+    forward, y up: the tangential, centripetal and impact terms of foot.imu_kinematics),
+    added to the contact's acceleration (ax2, ay2) before the rotation into the IMU frame; and
+    ``strain_offset``: rows ``[t, d_0 .. d_{n-1}]``, each inner wall's axial strain offset from
+    the lumped plant's (the load following the centre of pressure), added to wall i's axial
+    gauge. Both interpolate linearly and hold their end rows past the ends.
+    """
+
+    def __init__(self, angle: Callable, rate: Callable, lever=None, strain_offset=None):
+        super().__init__(angle, rate)
+        self._lever = None if lever is None else _table(lever, "imu_lever", 3)
+        self._strain = None if strain_offset is None else _table(strain_offset, "strain", 1)
+
+    @classmethod
+    def from_tables(cls, pitch, lever=None, strain_offset=None) -> FootMotion:
+        base = PitchProfile.from_table(pitch)
+        return cls(base._angle, base._rate, lever, strain_offset)
+
+    def lever_accel(self, t: np.ndarray) -> np.ndarray:
+        """(n, 2) floor-frame acceleration of the IMU relative to the contact (m/s^2)."""
+        t = np.asarray(t, dtype=float)
+        if self._lever is None:
+            return np.zeros((t.shape[0], 2))
+        a = self._lever
+        return np.column_stack([np.interp(t, a[:, 0], a[:, 1]), np.interp(t, a[:, 0], a[:, 2])])
+
+    def strain_offset(self, t: np.ndarray, n_walls: int) -> np.ndarray | None:
+        """(n, n_walls) axial strain offsets, or None (no table)."""
+        if self._strain is None:
+            return None
+        a = self._strain
+        if a.shape[1] - 1 != n_walls:
+            raise ParameterError(
+                "strain",
+                f"the strain offset table has {a.shape[1] - 1} walls, the sole {n_walls}",
+            )
+        t = np.asarray(t, dtype=float)
+        return np.column_stack([np.interp(t, a[:, 0], a[:, 1 + i]) for i in range(n_walls)])
+
+
 def _call_vectorised(fn, t: np.ndarray, what: str) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     out = None
@@ -387,7 +442,8 @@ def _call_vectorised(fn, t: np.ndarray, what: str) -> np.ndarray:
 
 
 def pitch_profile(pitch) -> PitchProfile | None:
-    """None | PitchProfile | callable | (angle, rate) callables | [t, theta] table -> profile."""
+    """None | PitchProfile (or FootMotion) | callable | (angle, rate) callables | [t, theta]
+    table -> profile."""
     if pitch is None or isinstance(pitch, PitchProfile):
         return pitch
     if isinstance(pitch, tuple) and len(pitch) == 2 and all(callable(p) for p in pitch):
@@ -607,11 +663,16 @@ class SensorBank:
         g = p.environment.gravity
         gx, gy = -g * math.sin(th), -g * math.cos(th)  # gravity in the floor frame (plant)
         pitch = self.pitch
+        lever = pitch.lever_accel if isinstance(pitch, FootMotion) else None
         if name == "imu_accel":
 
             def f(V, q):
                 fx = V["ax2"] - gx  # specific force a - g_vec, floor frame (REP 145)
                 fz = V["ay2"] - gy
+                if lever is not None:  # the IMU's motion about the contact (FootMotion)
+                    la = lever(q)
+                    fx = fx + la[:, 0]
+                    fz = fz + la[:, 1]
                 out = np.zeros((q.shape[0], 3))
                 if pitch is None:
                     out[:, 0] = fx
@@ -649,7 +710,11 @@ class SensorBank:
             def f(V, q):
                 ax = V["wall_u_axial"] / L
                 sh = V["wall_u_transverse"] / L
-                return np.tile(np.stack([ax, sh], axis=1), (1, nw))
+                out = np.tile(np.stack([ax, sh], axis=1), (1, nw))
+                off = pitch.strain_offset(q, nw) if isinstance(pitch, FootMotion) else None
+                if off is not None:  # each wall's share of the load (centre of pressure)
+                    out[:, 0::2] += off
+                return out
 
             fields = tuple(x for i in range(nw) for x in (f"wall{i}_axial", f"wall{i}_shear"))
             return fields, ("m/m",) * len(fields), ("wall_u_axial", "wall_u_transverse"), f

@@ -27,13 +27,16 @@ import numpy as np
 from slipsole_detector.detector import DetectorConfig, SlipDetector, axial_gauges, run_batch
 from slipsole_sim import gait
 from slipsole_sim.plant import simulate
+from slipsole_sim.run import scenario_pitch
 from slipsole_sim.sensors import SensorSuite, sample_all
 
 
 def detector_inputs(result, setup, suite=None, seed=0):
     """The detector's inputs for one step, from the sole's sensors."""
     suite = suite or SensorSuite()
-    s = sample_all(result, suite, setup.params, seed=seed, pitch=setup.meta.get("pitch"))
+    # the same sole motion the sole_plant node's sensor bank sees (run.scenario_pitch): the
+    # gait's foot pitch, the IMU's lever-arm motion about the contact, the load's CoP
+    s = sample_all(result, suite, setup.params, seed=seed, pitch=scenario_pitch(setup))
     imu, gyr, strain = s["imu_accel"], s["imu_gyro"], s["strain"]
     pitch = s["imu_orientation"].values[:, 0] if "imu_orientation" in s else None
     ax_cols = axial_gauges(strain.fields)
