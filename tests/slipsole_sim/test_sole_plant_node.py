@@ -23,6 +23,7 @@ from rosutil import NodeProcess, Probe
 from simutil import SHARE, SOLE_YAML, standing, write
 
 from slipsole_sim.plant import Plant
+from slipsole_sim.run import scenario_pitch
 from slipsole_sim.scenarios import load_scenario
 from slipsole_sim.sensors import sample_all, sensor_suite_from_dict
 
@@ -321,7 +322,7 @@ def test_imu_equals_batch_sample_all(ros_domain, tmp_path):
         sensor_suite_from_dict(sc.sensors),
         sc.setup.params,
         seed=sc.seed,
-        pitch=sc.setup.meta.get("pitch"),
+        pitch=scenario_pitch(sc.setup),  # the foot motion detector_eval samples too
     )
     acc, gyr, ori = ref["imu_accel"], ref["imu_gyro"], ref["imu_orientation"]
     assert len(imu) == len(acc.stamps) == 250

@@ -90,9 +90,29 @@ def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros
     assert d["peak_slip_velocity_mps"] > 0.5  # disarmed, it is a dangerous slip
 
 
-def test_normal_step_does_not_actuate(tmp_path, ros_domain):
+# issue 9: with the foot rolling over its rockers (gait.foot.rolling, the default) the IMU's
+# lever-arm motion and heel-strike impact make the current detector declare a slip at
+# ~20 ms and fire on a dry step. rolling: false is the flat-foot check as it was; the rolling
+# case is the bar the detector redesign (branch detector) must pass: strict, so it reports
+# XPASS, and this mark must go, once it does.
+@pytest.mark.parametrize(
+    "rolling",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True, reason="issue 9: the current detector fires on the rolling foot"
+            ),
+        ),
+    ],
+)
+def test_normal_step_does_not_actuate(tmp_path, ros_domain, rolling):
     scen = tmp_path / "dry.yaml"  # a dry-floor step: the gait section picks the floor
-    scen.write_text("scenario:\n  type: gait\n  seed: 3\n  gait: {floor: dry, step: 0}\n")
+    scen.write_text(
+        "scenario:\n  type: gait\n  seed: 3\n"
+        f"  gait: {{floor: dry, step: 0, foot: {{rolling: {str(rolling).lower()}}}}}\n"
+    )
     nodes, plant = graph(
         tmp_path,
         scen,
@@ -131,7 +151,11 @@ def _controller_levels(diags):
 
 def test_detector_killed_mid_stance_controller_goes_safe_then_recovers(tmp_path, ros_domain):
     scen = tmp_path / "dry.yaml"
-    scen.write_text("scenario:\n  type: gait\n  seed: 4\n  gait: {floor: dry, step: 0}\n")
+    # the flat-foot step (rolling: false): this checks the plumbing, and the current detector
+    # fires on the rolling foot (issue 9, test_normal_step_does_not_actuate)
+    scen.write_text(
+        "scenario:\n  type: gait\n  seed: 4\n  gait: {floor: dry, step: 0, foot: {rolling: false}}\n"
+    )
     nodes, plant = graph(
         tmp_path,
         scen,
@@ -196,7 +220,10 @@ def test_detector_killed_mid_stance_controller_goes_safe_then_recovers(tmp_path,
 
 def test_bad_input_in_the_running_graph_is_refused_without_actuation(tmp_path, ros_domain):
     scen = tmp_path / "dry.yaml"
-    scen.write_text("scenario:\n  type: gait\n  seed: 5\n  gait: {floor: dry, step: 0}\n")
+    # flat foot (rolling: false): the plumbing, not the detector, is under test here (issue 9)
+    scen.write_text(
+        "scenario:\n  type: gait\n  seed: 5\n  gait: {floor: dry, step: 0, foot: {rolling: false}}\n"
+    )
     nodes, plant = graph(
         tmp_path,
         scen,

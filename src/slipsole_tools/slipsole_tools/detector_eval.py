@@ -26,17 +26,24 @@ import numpy as np
 
 from slipsole_detector.detector import DetectorConfig, SlipDetector, axial_gauges, run_batch
 from slipsole_sim import gait
+from slipsole_sim.imu_errors import ImuErrorModel, sample_with_errors
 from slipsole_sim.plant import simulate
 from slipsole_sim.run import scenario_pitch
-from slipsole_sim.sensors import SensorSuite, sample_all
+from slipsole_sim.sensors import SensorSuite
+
+DEFAULT_ERRORS = ImuErrorModel()
 
 
-def detector_inputs(result, setup, suite=None, seed=0):
-    """The detector's inputs for one step, from the sole's sensors."""
+def detector_inputs(result, setup, suite=None, seed=0, errors=DEFAULT_ERRORS):
+    """The detector's inputs for one step, from the sole's sensors.
+
+    ``errors``: the IMU error model (imu_errors.py), one recording's errors drawn from
+    ``seed``; on by default, None (or ``enabled`` false) = the ideal sensor model.
+    """
     suite = suite or SensorSuite()
     # the same sole motion the sole_plant node's sensor bank sees (run.scenario_pitch): the
     # gait's foot pitch, the IMU's lever-arm motion about the contact, the load's CoP
-    s = sample_all(result, suite, setup.params, seed=seed, pitch=scenario_pitch(setup))
+    s, _draw = sample_with_errors(result, suite, setup.params, seed, scenario_pitch(setup), errors)
     imu, gyr, strain = s["imu_accel"], s["imu_gyro"], s["strain"]
     pitch = s["imu_orientation"].values[:, 0] if "imu_orientation" in s else None
     ax_cols = axial_gauges(strain.fields)

@@ -15,6 +15,7 @@ from slipsole_common import schema
 from slipsole_detector.detector import DetectorConfig, DetectorNodeConfig
 from slipsole_detector.impulse import ImpulseConfig, ImpulseNodeConfig
 from slipsole_sim.gait import GaitParams
+from slipsole_sim.imu_errors import ImuErrorModel
 from slipsole_sim.node_config import SolePlantConfig
 from slipsole_sim.params import SoleParams
 from slipsole_sim.sensors import SENSOR_NAMES, SensorSpec, SensorSuite
@@ -125,6 +126,13 @@ def render() -> str:
         "slipsole_sim/sensors.py):\n"
     )
     out.append(_sensor_defaults())
+    out.append("## IMU errors (`ImuErrorModel`, slipsole_sim/imu_errors.py)\n")
+    out.append(
+        "The sole IMU's errors, one recording's values drawn uniformly from each range "
+        "(per step in `detector_eval`, where they are on by default; sources in the module "
+        "doc and docs/gait.md).\n"
+    )
+    out.append(schema.markdown(ImuErrorModel(), "imu_errors"))
     return "\n".join(out).rstrip() + "\n"
 
 
