@@ -9,7 +9,10 @@ the ranges in :class:`GaitParams`:
 * the anterior-posterior (AP) shear demand F_x(t) = RCOF(t) * GRF_z(t) (braking, then
   propulsion),
 * the horizontal and vertical heel velocities at heel strike,
-* the foot pitch angle theta(t) (a kinematic table for an IMU gyro model; not a plant input),
+* the foot pitch angle theta(t) and the foot rolling over its rockers (``foot.py``: the IMU's
+  lever-arm motion about the contact, the heel-strike impact, the centre of pressure over the
+  bladder walls), for the sensors (``meta['pitch']``, ``meta['imu_lever']``,
+  ``meta['wall_strain_offset']``; ``run.scenario_pitch``); not plant inputs,
 * the floor's static and kinetic coefficients of friction.
 
 Mapping onto the plant (x forward, y up; ``plant.py``):
