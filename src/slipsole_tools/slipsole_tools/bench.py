@@ -1,7 +1,8 @@
 """`make bench`: benchmarks as scripts, printed as ratios measured side by side in one run.
 
-Writes out/bench/plant.json, graph.json, bags.json, convergence.json (the plant's step-size
-study), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
+Writes out/bench/plant.json, graph.json, bags.json, population.json (the detector and the
+valve controller on the realistic population, population_eval.py), convergence.json (the
+plant's step-size study), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
 one noise level) and calibrate_filtered_noise.json (the same, one seed and level, with the
 noise low-passed at 100 Hz). Timings are medians over repeats on this machine; the machine is noisy,
 so every figure that matters is a ratio (simulated time over wall time) measured here.
@@ -214,7 +215,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument(
-        "--only", choices=["plant", "graph", "bags", "calibrate", "convergence"], default=None
+        "--only",
+        choices=["plant", "graph", "bags", "calibrate", "convergence", "population"],
+        default=None,
     )
     ap.add_argument(
         "--workers", type=int, default=2, help="calibration: candidate fits in parallel (2 cores)"
@@ -271,6 +274,27 @@ def main(argv=None):
             f"itself {oe['short_bag']['realtime_factor']:.1f}x with opening it"
         )
         print(f"wrote {out / 'bags.json'}")
+    if a.only in (None, "population"):
+        from slipsole_tools import population_eval as pe
+
+        n = 100 if a.quick else 2000
+        print(
+            f"population: {n} steps (speed, body mass, floors icy to dry; rolling foot, IMU "
+            "errors) through the detector and the valve controller cores ...",
+            flush=True,
+        )
+        t0 = time.perf_counter()
+        pm = pe.metrics(pe.run(n, seed=0, errors=pe.ImuErrorModel(), workers=a.workers))
+        pm.update({"seed": 0, "wall_seconds": time.perf_counter() - t0, "workers": a.workers})
+        (out / "population.json").write_text(json.dumps(pm, indent=2, default=float))
+        d, nd = pm["dangerous"], pm["not_dangerous"]
+        print(
+            f"  dangerous: {d['fired_before_05'] * 100:.1f} % of {d['steps']} fired before "
+            f"0.5 m/s, firing latency median {d['fire_latency_median_s'] * 1e3:.1f} ms; "
+            f"normal and recoverable: {nd['fired_per_10k']:.0f} firings per 10k of "
+            f"{nd['steps']} (95 % upper {nd['fired_per_10k_upper95']:.0f})"
+        )
+        print(f"wrote {out / 'population.json'}")
     if a.only in (None, "convergence"):
         from slipsole_tools import convergence
 
