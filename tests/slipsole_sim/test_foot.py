@@ -97,7 +97,7 @@ def test_batch_imu_sees_the_gait_pitch_rate_not_noise(dry_step):
     from slipsole_tools.detector_eval import detector_inputs
 
     setup, r = dry_step
-    inp = detector_inputs(r, setup, seed=5)
+    inp = detector_inputs(r, setup, seed=5, errors=None)  # the ideal IMU: a tight comparison
     t, gy = inp["imu_t"], inp["gyro"][:, 1]
     kin = setup.meta["tables"]["imu"]
     want = -np.interp(t, kin[:, 0], kin[:, 2])  # the gait's pitch rate, ROS sign (+ toes down)
@@ -114,6 +114,10 @@ def test_batch_imu_sees_the_gait_pitch_rate_not_noise(dry_step):
         < 0.05
     )
     assert np.abs(inp["accel"][:, 0]).max() > 20.0
+    # with the default IMU errors (rate, bias, scale, misalignment, drops, jitter) it still is
+    e = detector_inputs(r, setup, seed=5)
+    want = -np.interp(e["imu_t"], kin[:, 0], kin[:, 2])
+    assert np.corrcoef(e["gyro"][:, 1], want)[0, 1] > 0.99
 
 
 def test_rolling_step_moves_the_imu_not_the_contact(dry_step):
