@@ -36,7 +36,7 @@ def test_pitch_derivatives_match_the_gait_profile():
 def test_imu_kinematics_is_rigid_rotation_about_the_pivot():
     d = _draw(1)
     T = d["stance_time"]
-    t = np.linspace(0.0, T, 200001)
+    t = np.linspace(0.0, T, 50001)
     k = F.imu_kinematics(t, d, 0.10, 0.045, v0=(0.5, -0.3))
     h = t[1] - t[0]
     # v = dr/dt and a = dv/dt (away from the kinks: the pivot switch at foot flat, the

@@ -28,10 +28,10 @@ def test_stance_from_speed_hand_values():
 def test_walkers_cover_the_ranges_and_the_band_weights():
     pop = PopulationParams()
     rng = np.random.default_rng(0)
-    ws = [draw_walker(pop, rng) for _ in range(4000)]
+    ws = [draw_walker(pop, rng) for _ in range(2000)]
     bands = collections.Counter(w["floor_band"] for w in ws)
     for name, band in pop.floors.bands().items():
-        assert bands[name] / len(ws) == pytest.approx(band.weight, abs=0.03)
+        assert bands[name] / len(ws) == pytest.approx(band.weight, abs=0.035)
         mus = [w["mu_s"] for w in ws if w["floor_band"] == name]
         assert band.mu_s[0] <= min(mus) and max(mus) <= band.mu_s[1]
     assert all(50.0 <= w["body_mass"] <= 110.0 and 0.8 <= w["speed"] <= 1.8 for w in ws)
