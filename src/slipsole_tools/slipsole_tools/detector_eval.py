@@ -57,10 +57,10 @@ def detector_inputs(result, setup, suite=None, seed=0, errors=DEFAULT_ERRORS):
     )
 
 
-def evaluate_step(setup, config: DetectorConfig, seed=0):
+def evaluate_step(setup, config: DetectorConfig, seed=0, errors=DEFAULT_ERRORS):
     r = simulate(setup)
     truth = gait.annotate_truth(r, setup)
-    inp = detector_inputs(r, setup, seed=seed)
+    inp = detector_inputs(r, setup, seed=seed, errors=errors)
     cfg = replace(config, body_mass=setup.meta["body_mass"])
     out = run_batch(SlipDetector(cfg), **inp)
     det = np.flatnonzero(out["slipping"] > 0.5)
@@ -81,21 +81,21 @@ def evaluate_step(setup, config: DetectorConfig, seed=0):
 
 
 def _run_chunk(args):
-    kind, seed, start, stop, cfg = args
+    kind, seed, start, stop, cfg, errors = args
     g = gait.GaitParams()
     rows = []
     for i, setup in enumerate(gait.generate_steps(stop, kind, seed, gait=g)):
         if i < start:
             continue
-        rows.append(evaluate_step(setup, cfg, seed=seed * 100003 + i))
+        rows.append(evaluate_step(setup, cfg, seed=seed * 100003 + i, errors=errors))
     return rows
 
 
-def run_steps(kind, n, seed, cfg, workers=1):
+def run_steps(kind, n, seed, cfg, workers=1, errors=DEFAULT_ERRORS):
     chunks = []
     step = max(1, math.ceil(n / max(1, workers * 4)))
     for a in range(0, n, step):
-        chunks.append((kind, seed, a, min(n, a + step), cfg))
+        chunks.append((kind, seed, a, min(n, a + step), cfg, errors))
     rows = []
     if workers > 1:
         with ProcessPoolExecutor(workers) as ex:
@@ -130,16 +130,24 @@ def metrics(slip_rows, normal_rows) -> dict:
     }
 
 
-def evaluate(n_slips=200, n_normal=10000, seed=0, config=None, workers=None, progress=True):
+def evaluate(
+    n_slips=200,
+    n_normal=10000,
+    seed=0,
+    config=None,
+    workers=None,
+    progress=True,
+    errors=DEFAULT_ERRORS,
+):
     cfg = config or DetectorConfig()
     workers = workers or max(1, min(2, os.cpu_count() or 1))
     t0 = time.perf_counter()
     if progress:
         print(f"detector: {n_slips} slip steps ...", flush=True)
-    sr = run_steps("slip", n_slips, seed, cfg, workers)
+    sr = run_steps("slip", n_slips, seed, cfg, workers, errors)
     if progress:
         print(f"detector: {n_normal} normal steps ...", flush=True)
-    nr = run_steps("normal", n_normal, seed + 1, cfg, workers)
+    nr = run_steps("normal", n_normal, seed + 1, cfg, workers, errors)
     m = metrics(sr, nr)
     m["wall_seconds"] = time.perf_counter() - t0
     return m, sr, nr
@@ -152,8 +160,12 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default=None, help="write the metrics JSON here")
+    ap.add_argument(
+        "--ideal-sensors", action="store_true", help="no IMU error model (imu_errors.py)"
+    )
     a = ap.parse_args(argv)
-    m, sr, nr = evaluate(a.slips, a.normal, a.seed, workers=a.workers)
+    errors = None if a.ideal_sensors else DEFAULT_ERRORS
+    m, sr, nr = evaluate(a.slips, a.normal, a.seed, workers=a.workers, errors=errors)
     print(json.dumps(m, indent=2))
     if a.out:
         with open(a.out, "w") as f:
