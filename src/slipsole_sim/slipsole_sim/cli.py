@@ -104,11 +104,13 @@ def run_scenario(path, out: Path, sensors: bool = True) -> dict:
     write_truth_csv(result, out / "truth.csv")
     summary = summarize(result, sc, runtime)
     if sensors:
+        from .run import scenario_pitch
         from .sensors import sample_all, sensor_suite_from_dict
 
         suite = sensor_suite_from_dict(sc.sensors, "scenario.sensors")
+        # the sole motion as the node samples it (a gait step: the rolling foot)
         streams = sample_all(
-            result, suite, sc.setup.params, seed=sc.seed, pitch=sc.setup.meta.get("pitch")
+            result, suite, sc.setup.params, seed=sc.seed, pitch=scenario_pitch(sc.setup)
         )
         write_streams_csv(streams, out / "sensors")
         summary["sensors"] = {
