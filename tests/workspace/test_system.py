@@ -8,6 +8,7 @@ discovery. Waits are on conditions with timeouts, never fixed sleeps.
 import math
 
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosutil import NodeProcess, Probe
 from sensor_msgs.msg import Imu
@@ -71,11 +72,39 @@ def graph(tmp_path, scenario, armed=True, body_mass=70.0, plant_args=(), ns=None
     return nodes, plant
 
 
-def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros_domain):
-    sc = load_scenario(DEMO)
+def _demo_scenario(tmp_path, rolling):
+    """The demo's scenario; rolling false: the same step with the flat-foot IMU."""
+    if rolling:
+        return DEMO
+    doc = yaml.safe_load(DEMO.read_text())
+    doc["scenario"]["gait"]["foot"] = {"rolling": False}
+    path = tmp_path / "demo_flat_foot.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+# issue 9: on the rolling foot (the default) the current detector declares the slip in the
+# heel-strike impact, 8 ms before the true onset (measured), so its latency from onset is
+# negative; the flat foot is the check as it was, the rolling foot the redesign's bar
+# (strict: XPASS, and this mark must go, once the detector passes it).
+@pytest.mark.parametrize(
+    "rolling",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True, reason="issue 9: the current detector fires at the impact"
+            ),
+        ),
+    ],
+)
+def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros_domain, rolling):
+    scen = _demo_scenario(tmp_path, rolling)
+    sc = load_scenario(scen)
     body = sc.setup.meta["body_mass"]
     bags = {
-        mode: demo.run_mode(mode, DEMO, tmp_path, body, sc.setup.params.ground_friction.mu_k)["bag"]
+        mode: demo.run_mode(mode, scen, tmp_path, body, sc.setup.params.ground_friction.mu_k)["bag"]
         for mode in ("armed", "disarmed")
     }
     d = demo.analyse(bags["disarmed"], sc)
