@@ -8,6 +8,7 @@ discovery. Waits are on conditions with timeouts, never fixed sleeps.
 import math
 
 import pytest
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosutil import NodeProcess, Probe
 from sensor_msgs.msg import Imu
@@ -71,11 +72,39 @@ def graph(tmp_path, scenario, armed=True, body_mass=70.0, plant_args=(), ns=None
     return nodes, plant
 
 
-def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros_domain):
-    sc = load_scenario(DEMO)
+def _demo_scenario(tmp_path, rolling):
+    """The demo's scenario; rolling false: the same step with the flat-foot IMU."""
+    if rolling:
+        return DEMO
+    doc = yaml.safe_load(DEMO.read_text())
+    doc["scenario"]["gait"]["foot"] = {"rolling": False}
+    path = tmp_path / "demo_flat_foot.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+# issue 9: on the rolling foot (the default) the current detector declares the slip in the
+# heel-strike impact, 8 ms before the true onset (measured), so its latency from onset is
+# negative; the flat foot is the check as it was, the rolling foot the redesign's bar
+# (strict: XPASS, and this mark must go, once the detector passes it).
+@pytest.mark.parametrize(
+    "rolling",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True, reason="issue 9: the current detector fires at the impact"
+            ),
+        ),
+    ],
+)
+def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros_domain, rolling):
+    scen = _demo_scenario(tmp_path, rolling)
+    sc = load_scenario(scen)
     body = sc.setup.meta["body_mass"]
     bags = {
-        mode: demo.run_mode(mode, DEMO, tmp_path, body, sc.setup.params.ground_friction.mu_k)["bag"]
+        mode: demo.run_mode(mode, scen, tmp_path, body, sc.setup.params.ground_friction.mu_k)["bag"]
         for mode in ("armed", "disarmed")
     }
     d = demo.analyse(bags["disarmed"], sc)
@@ -90,9 +119,29 @@ def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros
     assert d["peak_slip_velocity_mps"] > 0.5  # disarmed, it is a dangerous slip
 
 
-def test_normal_step_does_not_actuate(tmp_path, ros_domain):
+# issue 9: with the foot rolling over its rockers (gait.foot.rolling, the default) the IMU's
+# lever-arm motion and heel-strike impact make the current detector declare a slip at
+# ~20 ms and fire on a dry step. rolling: false is the flat-foot check as it was; the rolling
+# case is the bar the detector redesign (branch detector) must pass: strict, so it reports
+# XPASS, and this mark must go, once it does.
+@pytest.mark.parametrize(
+    "rolling",
+    [
+        False,
+        pytest.param(
+            True,
+            marks=pytest.mark.xfail(
+                strict=True, reason="issue 9: the current detector fires on the rolling foot"
+            ),
+        ),
+    ],
+)
+def test_normal_step_does_not_actuate(tmp_path, ros_domain, rolling):
     scen = tmp_path / "dry.yaml"  # a dry-floor step: the gait section picks the floor
-    scen.write_text("scenario:\n  type: gait\n  seed: 3\n  gait: {floor: dry, step: 0}\n")
+    scen.write_text(
+        "scenario:\n  type: gait\n  seed: 3\n"
+        f"  gait: {{floor: dry, step: 0, foot: {{rolling: {str(rolling).lower()}}}}}\n"
+    )
     nodes, plant = graph(
         tmp_path,
         scen,
@@ -131,7 +180,11 @@ def _controller_levels(diags):
 
 def test_detector_killed_mid_stance_controller_goes_safe_then_recovers(tmp_path, ros_domain):
     scen = tmp_path / "dry.yaml"
-    scen.write_text("scenario:\n  type: gait\n  seed: 4\n  gait: {floor: dry, step: 0}\n")
+    # the flat-foot step (rolling: false): this checks the plumbing, and the current detector
+    # fires on the rolling foot (issue 9, test_normal_step_does_not_actuate)
+    scen.write_text(
+        "scenario:\n  type: gait\n  seed: 4\n  gait: {floor: dry, step: 0, foot: {rolling: false}}\n"
+    )
     nodes, plant = graph(
         tmp_path,
         scen,
@@ -196,7 +249,10 @@ def test_detector_killed_mid_stance_controller_goes_safe_then_recovers(tmp_path,
 
 def test_bad_input_in_the_running_graph_is_refused_without_actuation(tmp_path, ros_domain):
     scen = tmp_path / "dry.yaml"
-    scen.write_text("scenario:\n  type: gait\n  seed: 5\n  gait: {floor: dry, step: 0}\n")
+    # flat foot (rolling: false): the plumbing, not the detector, is under test here (issue 9)
+    scen.write_text(
+        "scenario:\n  type: gait\n  seed: 5\n  gait: {floor: dry, step: 0, foot: {rolling: false}}\n"
+    )
     nodes, plant = graph(
         tmp_path,
         scen,
