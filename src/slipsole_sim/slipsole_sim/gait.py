@@ -103,6 +103,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import PchipInterpolator
@@ -122,7 +123,7 @@ GAIT_TRUTH_VERSION = 1
 
 
 # ------------------------------------------------------------------ parameters
-STANCE = dict(lo=0.0, hi=1.0, lo_open=True, unit="stance fraction")
+STANCE: dict[str, Any] = dict(lo=0.0, hi=1.0, lo_open=True, unit="stance fraction")
 
 
 @dataclass
@@ -595,7 +596,7 @@ def draw_step(gait: GaitParams, rng, floor: str | None = None) -> dict:
             "floor", f"unknown floor {floor!r}; expected one of {', '.join(FLOORS)}"
         )
     v, sh, h, p = gait.vertical, gait.shear, gait.heel, gait.pitch
-    d = {}
+    d: dict[str, Any] = {}
     d["body_mass"] = _draw(gait.body_mass, rng)
     d["effective_mass_share"] = _draw(gait.effective_mass_share, rng)
     d["stance_time"] = _draw(gait.stance_time, rng)
@@ -907,7 +908,7 @@ def annotate_truth(result: Result, setup: Setup | None = None) -> dict:
     Returns a dict of plain floats / bools / str (NaN where undefined), times from heel strike.
     """
     setup = setup if setup is not None else result.setup
-    th = dict(dataclasses.asdict(TruthThresholds()))
+    th: dict[str, float] = dict(dataclasses.asdict(TruthThresholds()))
     th.update((setup.meta or {}).get("truth", {}))
     t = result["t"]
     v = result["vx2"]
@@ -915,7 +916,7 @@ def annotate_truth(result: Result, setup: Setup | None = None) -> dict:
     N = result["normal_ground"]
     locked = result["locked_ground"] > 0.5
     nan = float("nan")
-    out = {
+    out: dict[str, Any] = {
         "slip": False,
         "dangerous": False,
         "severity": "none",

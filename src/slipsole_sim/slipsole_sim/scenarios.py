@@ -112,7 +112,7 @@ class Block:
     vertical_velocity: float = 0.0
 
 
-BUILDERS = {}
+BUILDERS: dict[str, tuple] = {}  # scenario type -> (its dataclass, its setup builder)
 
 
 def builder(name, cls):
@@ -390,7 +390,7 @@ def scenario_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None 
     if not isinstance(sc, dict):
         raise ParameterError("scenario", "expected a mapping")
     typ = sc.get("type")
-    if typ not in BUILDERS and typ != "gait":
+    if not isinstance(typ, str) or (typ not in BUILDERS and typ != "gait"):
         known = ", ".join(sorted(list(BUILDERS) + ["gait"]))
         raise ParameterError(
             "scenario.type", f"unknown scenario type {typ!r}; expected one of {known}"
@@ -430,12 +430,13 @@ def scenario_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None 
         cls, fn = BUILDERS[typ]
         params = cls()
         update_dataclass(params, section, f"scenario.{typ}")
+        assert duration is not None  # defaults to 1 s for every type but gait
         setup = fn(sole, params, float(duration), f"scenario.{typ}")
     setup.params.validate("scenario.sole")
     setup.valve_events = list(setup.valve_events) + _valve_events(
         sc.get("valves"), "scenario.valves", setup.params.geometry.n_bladders
     )
-    setup.name = sc.get("name", typ)
+    setup.name = str(sc.get("name", typ))
     sensors = sc.get("sensors") or {}
     if not isinstance(sensors, dict):
         raise ParameterError("scenario.sensors", "expected a mapping")

@@ -567,7 +567,7 @@ class _Sensor:
         self.has_quant = bool(np.any(self.qmask))
         self.qsafe = np.where(self.qmask, self.quant, 1.0)
         if spec.cutoff_hz > 0:
-            self.sos = np.ascontiguousarray(
+            self.sos: np.ndarray | None = np.ascontiguousarray(
                 signal.butter(
                     spec.filter_order, spec.cutoff_hz, btype="low", fs=spec.rate, output="sos"
                 ),
