@@ -13,6 +13,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE_NAME]),
         (os.path.join("share", PACKAGE_NAME), ["package.xml"]),
+        (os.path.join("share", PACKAGE_NAME, "foxglove"), ["foxglove/slipsole_live.json"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,
@@ -31,6 +32,7 @@ setup(
             "detector_eval = slipsole_tools.detector_eval:main",
             "import_imu = slipsole_tools.imu_import:main",
             "real_gait_eval = slipsole_tools.real_gait_eval:main",
+            "foxglove_bridge = slipsole_tools.nodes.foxglove_bridge:main",
         ],
     },
 )

@@ -12,6 +12,7 @@ NODES = [
     ("slipsole_detector", "slip_detector", "slip_detector"),
     ("slipsole_detector", "impulse_monitor", "impulse_monitor"),
     ("slipsole_valves", "valve_controller", "valve_controller"),
+    ("slipsole_tools", "foxglove_bridge", "foxglove_bridge"),
 ]
 COMMANDS = [
     ("slipsole_sim", "simulate"),

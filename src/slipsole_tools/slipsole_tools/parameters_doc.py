@@ -20,6 +20,8 @@ from slipsole_sim.params import SoleParams
 from slipsole_sim.sensors import SENSOR_NAMES, SensorSpec, SensorSuite
 from slipsole_valves.controller import ControllerConfig, ControllerNodeConfig
 
+from .live_view import LiveViewConfig
+
 DOC = Path(__file__).resolve().parents[3] / "docs" / "parameters.md"
 
 #: node name -> (package, [(dataclass instance, parameter prefix)]) as each node declares them
@@ -31,6 +33,7 @@ NODES = {
         [(ControllerConfig(), ""), (ControllerNodeConfig(), "")],
     ),
     "impulse_monitor": ("slipsole_detector", [(ImpulseConfig(), ""), (ImpulseNodeConfig(), "")]),
+    "foxglove_bridge": ("slipsole_tools", [(LiveViewConfig(), "")]),
 }
 
 
