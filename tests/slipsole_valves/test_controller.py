@@ -209,7 +209,6 @@ BAD = [
     ("slip_state/frame", dict(frame="world")),
     ("slip_state/stale", dict(now=T0 + 0.051)),
     ("slip_state/future", dict(now=T0 - 0.051)),
-    ("slip_state/no_clock", dict(now=None)),
 ]
 
 
@@ -225,6 +224,34 @@ def test_bad_slip_state_never_fires_and_is_counted(reason, kw):
     assert c.accepted == 0 and c.sequence == 0
     # survives: the next valid input fires, as the first command
     assert slip(c, T0 + 0.001).sequence == 1
+
+
+def test_before_the_first_clock_inputs_wait_counted_without_a_rejection():
+    c = ValveController()
+    assert c.on_slip_state(T0, True, 0.9, True, LOADED, 0.3, "sole_link", None) is None
+    assert c.on_valve_state(T0, 0, [False] * 4, [0.0] * 4, [False] * 4, [1e5] * 4, None) is None
+    assert c.before_clock == {"slip_state": 1, "valve_state": 1}
+    assert c.rejections == {} and c.rejected_total == 0 and c.last_rejection == ""
+    assert c.accepted == 0 and c.sequence == 0 and c.state == State.IDLE
+    assert "waiting for the first clock" in c.health().message
+    assert c.summary()["before_clock"] == {"slip_state": 1, "valve_state": 1}
+    assert slip(c, T0 + 0.001).sequence == 1  # the clock runs: the next valid input fires
+
+
+def test_a_clock_that_stops_after_it_ran_is_a_rejection():
+    c = ValveController()
+    assert slip(c, T0, slipping=False) is None
+    assert c.on_slip_state(T0 + 0.001, True, 0.9, True, LOADED, 0.3, "sole_link", None) is None
+    assert c.rejections == {"slip_state/no_clock": 1} and c.last_rejection == "slip_state/no_clock"
+    assert c.last_outcome.startswith("rejected slip_state/no_clock")
+    assert c.sequence == 0 and c.before_clock == {"slip_state": 0, "valve_state": 0}
+    assert slip(c, T0 + 0.002).sequence == 1
+
+
+def test_a_restarted_controller_numbers_after_the_firmwares_last_applied_command():
+    c = ValveController()
+    assert c.on_valve_state(T0, 6, [True] * 4, [1.0] * 4, [False] * 4, [1e5] * 4, T0) is None
+    assert slip(c, T0 + 0.001).sequence == 7  # the firmware applied 6 of a predecessor
 
 
 def test_nan_stamp_and_out_of_order_stamps():

@@ -132,11 +132,23 @@ class Firmware:
         self.changed = True
         return False, reason
 
-    def receive(self, seq: int, mask: int, open_: bool, t_cmd, step: int, reason: str = ""):
+    def receive(
+        self,
+        seq: int,
+        mask: int,
+        open_: bool,
+        t_cmd,
+        step: int,
+        reason: str = "",
+        t_arrival: float | None = None,
+    ):
         """A command arrives while the plant is at integrator step ``step``.
 
-        ``t_cmd`` is the command's stamp in sim seconds (None if malformed). Returns
-        (accepted, refusal_reason_or_None). Accepted commands wait in ``pending``.
+        ``t_cmd`` is the command's stamp in sim seconds (None if malformed). It applies at
+        ``t_cmd + latency``, or, given ``t_arrival`` (a sole on the wall clock: when the
+        command reached it, sim s), at ``max(t_cmd, t_arrival) + latency``: the MCU path
+        starts when the command is there. Returns (accepted, refusal_reason_or_None).
+        Accepted commands wait in ``pending``.
         """
         self.received += 1
         self.max_seen = max(self.max_seen, int(seq))
@@ -171,7 +183,7 @@ class Firmware:
                 t_cmd,
             )
         self.last_accepted = seq
-        t_apply = t_cmd + self.latency
+        t_apply = (t_cmd if t_arrival is None else max(t_cmd, t_arrival)) + self.latency
         k_apply = int(math.ceil(t_apply / self.dt - 1e-9))
         late = 0.0
         if k_apply < step:

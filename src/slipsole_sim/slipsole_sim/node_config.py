@@ -131,7 +131,41 @@ class SolePlantConfig:
     exit_when_done: bool = param(
         False, desc="at the end of the scenario publish the run summary and exit 0"
     )
-    loop: bool = param(False, desc="restart the scenario at its end (time keeps increasing)")
+    loop: bool = param(
+        False,
+        desc="restart the scenario at its end (time keeps increasing); a gait scenario "
+        "walks: each pass is the next gait step (a new draw), on the next of walk_floors",
+    )
+    walk_floors: list[str] = param(
+        [],
+        desc="gait scenario in loop: the floor of pass i is walk_floors[i mod n] (dry | "
+        "contaminated); empty: the scenario's floor on every pass",
+    )
+    clock: str = param(
+        "sim",
+        choices=["sim", "wall"],
+        desc="stamp source. sim: sim time from 0 (+ time_offset), published on /clock, the "
+        "other nodes on use_sim_time. wall: the system clock, as a real sole: the first "
+        "sample is stamped with the wall time the run starts, paced at real time "
+        "(real_time_factor 1.0, lockstep false), no /clock, the other nodes without "
+        "use_sim_time; a lag behind the wall clock is counted (lag_limit)",
+    )
+    start_delay: float = param(
+        0.0,
+        unit="s",
+        lo=0.0,
+        hi=3600.0,
+        desc="wall time from the start conditions to the first sample (the second foot of "
+        "a walk starts half a step later)",
+    )
+    lag_limit: float = param(
+        0.005,
+        unit="s",
+        lo=0.0,
+        hi=10.0,
+        desc="clock wall: a sample published more than this after its stamp is lagging "
+        "(counted, diagnostics WARN, run summary)",
+    )
     max_batch: int = param(
         20,
         unit="ticks",

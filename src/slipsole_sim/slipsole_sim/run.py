@@ -69,12 +69,20 @@ def _deep_merge(base: dict, over: dict) -> dict:
     return out
 
 
-def build_scenario(path: Path, sole: SoleParams | None = None, scenario_valves: bool = True):
-    """Load a scenario on top of the node's sole (the precedence in the module docstring).
+def build_scenario(
+    path: Path,
+    sole: SoleParams | None = None,
+    scenario_valves: bool = True,
+    overrides: dict | None = None,
+):
+    """Load a scenario on top of the node's sole (the precedence in the module docstring);
+    ``overrides`` are merged into its ``scenario:`` section (a walk's next gait step, floor).
 
     Returns (Scenario, used_node_sole: bool). Errors are ParameterErrors naming the field.
     """
     doc = load_yaml(path)
+    if overrides and isinstance(doc, dict) and isinstance(doc.get("scenario"), dict):
+        doc["scenario"] = _deep_merge(doc["scenario"], overrides)
     used = False
     if sole is not None and isinstance(doc, dict) and isinstance(doc.get("scenario"), dict):
         sc = doc["scenario"]
@@ -87,6 +95,19 @@ def build_scenario(path: Path, sole: SoleParams | None = None, scenario_valves: 
         scenario.setup.valve_events = []
         scenario.setup.trigger = None
     return scenario, used
+
+
+def walk_overrides(first: Scenario, pass_index: int, floors=()) -> dict:
+    """What pass ``pass_index`` of a looped run changes in the scenario whose first pass is
+    ``first``: for a gait scenario the gait step (the first pass's step + pass_index: a new
+    draw of every gait parameter) and, if ``floors`` is non-empty, the floor
+    ``floors[pass_index % len(floors)]``; nothing for the other types."""
+    if first.type != "gait":
+        return {}
+    gait: dict = {"step": int(first.setup.meta.get("step_index", 0)) + pass_index}
+    if floors:
+        gait["floor"] = floors[pass_index % len(floors)]
+    return {"gait": gait}
 
 
 # ---------------------------------------------------------------- stepping

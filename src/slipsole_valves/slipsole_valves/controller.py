@@ -32,8 +32,12 @@ DISARMED   arm(False); sends no command, like SAFE. arm(True) returns to the
            underlying state (the once-per-stance latch is kept).
 Priority when several hold: SAFE > DISARMED > IDLE/ARMED/FIRED/REFILLING.
 
+Start-up: before the node clock has run at all (sim time before the first /clock,
+``now_s`` None) inputs wait: never acted on, counted in ``before_clock`` per input,
+not rejections (no warning: the graph is starting).
+
 Input hygiene: a slip state is rejected (counted per reason, last reason kept,
-never acted on) when the clock is not running yet (``now_s`` None), any numeric
+never acted on) when the clock stopped after it ran (``now_s`` None again), any numeric
 field is NaN/inf, the confidence is outside [0, 1], the frame is not
 ``sole_frame``, the stamp is more than ``max_future`` ahead of the clock, more
 than ``stale_limit`` behind it, or not after the last accepted stamp. Valve
@@ -295,6 +299,7 @@ class ValveController:
         self.commands = 0
         self.faults = 0
         self.rejections = {}
+        self.before_clock = {"slip_state": 0, "valve_state": 0}  # inputs before any clock
         self.last_rejection = ""
         self.last_rejection_detail = ""
         self._last_rejection_now = None
@@ -365,7 +370,7 @@ class ValveController:
     def _time_check(self, prefix, stamp, last, now):
         """Reason and detail if stamp fails the clock/order checks, else None."""
         if now is None:
-            return f"{prefix}/no_clock", "the node clock is not running yet (no /clock)"
+            return f"{prefix}/no_clock", "the node clock stopped (no /clock) after it ran"
         if stamp > now + self.config.max_future:
             return (
                 f"{prefix}/future",
@@ -417,6 +422,10 @@ class ValveController:
         if now_s is not None:
             self._last_now = now_s
             self._watchdog(now_s)
+        elif self._last_now is None:
+            self.before_clock["slip_state"] += 1
+            self.last_outcome = "waiting for the first clock: not acted on"
+            return None
         bad = self._check_slip_state(
             stamp_s,
             confidence,
@@ -502,6 +511,9 @@ class ValveController:
         now_s = _clock(now_s)
         if now_s is not None:
             self._last_now = now_s
+        elif self._last_now is None:
+            self.before_clock["valve_state"] += 1
+            return None
         bad = self._check_valve_state(
             stamp_s, valve_open, open_fraction, bladder_empty, pressure, now_s
         )
@@ -572,7 +584,9 @@ class ValveController:
         )
 
     def _command(self, open_, reason, stamp):
-        self._sequence += 1
+        # after the firmware's last applied one: a restarted controller is not refused as
+        # out of sequence by a sole that already applied commands of its predecessor
+        self._sequence = max(self._sequence, self._applied_sequence or 0) + 1
         self.commands += 1
         mask = self.config.bladder_mask
         for i in range(N_BLADDERS):
@@ -649,7 +663,11 @@ class ValveController:
         if not self._armed:
             parts.append("disarmed: never fires")
         if self.state == State.IDLE:
-            parts.append("waiting for the first valid slip_state")
+            parts.append(
+                "waiting for the first clock"
+                if self._last_now is None
+                else "waiting for the first valid slip_state"
+            )
         recent = (
             self._last_rejection_now is not None
             and now is not None
@@ -680,6 +698,8 @@ class ValveController:
             ("faults", str(self.faults)),
             ("recovery_left", str(self._recovery_left if self._fault else 0)),
             ("rejected_total", str(self.rejected_total)),
+            ("before_clock/slip_state", str(self.before_clock["slip_state"])),
+            ("before_clock/valve_state", str(self.before_clock["valve_state"])),
             ("last_rejection", self.last_rejection),
             ("last_rejection_detail", self.last_rejection_detail),
         ]
@@ -696,6 +716,7 @@ class ValveController:
             "commands": self.commands,
             "faults": self.faults,
             "rejections": dict(self.rejections),
+            "before_clock": dict(self.before_clock),
             "last_rejection": self.last_rejection,
             "events": [[t, text] for t, text in self.events],
         }

@@ -67,8 +67,9 @@ class SlipDetectorNode(Node):
         self.create_subscription(
             WallStrain, "wall_strain", self._on_strain, sensor_subscription_qos()
         )
+        self._wrench_sub = None
         if self._calib is not None:
-            self.create_subscription(
+            self._wrench_sub = self.create_subscription(
                 WrenchStamped, "ground_wrench", self._on_wrench, sensor_subscription_qos()
             )
         self.diag = Diagnostics(self, "slip detector")
@@ -119,6 +120,10 @@ class SlipDetectorNode(Node):
             except ValueError as exc:
                 self.get_logger().warn(f"strain calibration failed: {exc}")
             self._calib = None
+            # the wrench was only for the calibration: 1000 callbacks a second less
+            if self._wrench_sub is not None:
+                self.destroy_subscription(self._wrench_sub)
+                self._wrench_sub = None
 
     def _flush(self):
         while self._pending:

@@ -87,7 +87,14 @@ from ..lockstep import Lockstep, RealTimePacer
 from ..node_config import SolePlantConfig
 from ..params import ParameterError
 from ..params import to_dict as params_to_dict
-from ..run import CLOCK_RATE, SoleRun, build_scenario, resolve_scenario, slip_onset_time
+from ..run import (
+    CLOCK_RATE,
+    SoleRun,
+    build_scenario,
+    resolve_scenario,
+    slip_onset_time,
+    walk_overrides,
+)
 from ..scenarios import default_sole
 
 NODE_NAME = "sole_plant"
@@ -215,12 +222,48 @@ class SolePlantNode:
         self.loop = o.loop
         self.max_batch = o.max_batch
         self.diag_period = o.diagnostics_period
+        self.walk_floors = [f.strip() for f in o.walk_floors if f.strip()]
+        self.wall = o.clock == "wall"
+        self.start_delay = o.start_delay
+        self.lag_limit = o.lag_limit
         if self.loop and self.exit_when_done:
             self.log.warning("loop is true: exit_when_done is ignored")
+        if self.wall:
+            if self.rtf != 1.0:
+                raise ParameterError(
+                    "real_time_factor", f"clock wall runs at real time: must be 1.0, not {self.rtf}"
+                )
+            if self.lockstep:
+                raise ParameterError(
+                    "lockstep", "clock wall: a real sole does not wait for the detector: false"
+                )
+            if self.time_offset:
+                raise ParameterError("time_offset", "clock wall stamps the wall time: must be 0")
+            self.publish_clock = False  # the system clock is the graph's clock
+        self.ahead = max(1, int(math.floor(self.latency * CLOCK_RATE + 1e-9)))
 
-    def _load_scenario(self):
+    def _load_scenario(self, pass_index: int = 0):
+        if pass_index:
+            over = walk_overrides(self.first_scenario, pass_index, self.walk_floors)
+            self.scenario, _ = build_scenario(
+                self.scenario_path, self.sole, self.scenario_valves, over
+            )
+            self.run = SoleRun(self.scenario, self.fw, self.truth_rate)
+            return
         self.scenario_path = resolve_scenario(self.scenario_name)
         self.scenario, used = build_scenario(self.scenario_path, self.sole, self.scenario_valves)
+        if self.walk_floors and self.scenario.type != "gait":
+            raise ParameterError(
+                "walk_floors", f"applies to a gait scenario, not {self.scenario.type}"
+            )
+        self.first_scenario = self.scenario
+        if self.walk_floors:  # the first pass on the first floor of the schedule
+            self.scenario, used = build_scenario(
+                self.scenario_path,
+                self.sole,
+                self.scenario_valves,
+                walk_overrides(self.scenario, 0, self.walk_floors),
+            )
         if not used and self.sole_changed:
             self.log.warning(
                 "the scenario names a sole_file: the node's sole.* parameters are not used"
@@ -364,6 +407,11 @@ class SolePlantNode:
     def _on_command(self, msg):
         t = checked_stamp_to_s(msg.header.stamp)
         t_sim = None if t is None else t - self.offset
+        arrival = None
+        if self.wall:  # the MCU path starts when the command is there
+            arrival = time.time() - self.offset
+            if t_sim is not None:
+                self.command_latency.append(arrival - t_sim)
         self.fw.receive(
             int(msg.sequence),
             int(msg.bladder_mask),
@@ -371,6 +419,7 @@ class SolePlantNode:
             t_sim,
             self.run.step,
             msg.reason,
+            t_arrival=arrival,
         )
         self._flush_events()
         self._diag_due = True
@@ -493,11 +542,23 @@ class SolePlantNode:
         self._last_diag = -1e9
         self._last_T = 0.0
         self.status = "waiting"
+        self.command_latency: list[float] = []  # clock wall: arrival - stamp of each command
+        self.lag = {"ticks": 0, "lagging": 0, "max_s": 0.0, "now_s": 0.0}
         self.wait_for_start()
+        if self.start_delay > 0:
+            end = time.monotonic() + self.start_delay
+            while not self.stop_requested and time.monotonic() < end:
+                self._spin_some(min(0.01, max(0.0, end - time.monotonic())))
+                self._poll()
+        if self.wall:
+            self.offset = time.time()  # sample t = 0 is due now
         self.status = "running"
         self.wall0 = time.monotonic()
+        self.passes: list[dict] = []
         while not self.stop_requested:
+            self._begin_pass()
             self._run_pass()
+            self.passes[-1]["t1"] = self._ros_t(self._last_T)
             if self.stop_requested:
                 break
             self.loops += 1
@@ -509,9 +570,15 @@ class SolePlantNode:
             delta = self.run.tick_time(self.run.k_end) + 1.0 / CLOCK_RATE
             self.offset += delta  # ROS time keeps increasing across passes
             self.lock.shift(delta)  # the stamps received, in the new pass's sim time
-            self.run = SoleRun(self.scenario, self.fw, self.truth_rate)
+            self._load_scenario(self.loops)  # a walk's next step; the same scenario otherwise
             self.log.info(
                 f"loop {self.loops}: restarting the scenario at ROS time {self.offset:.3f} s"
+                + (
+                    f" (gait step {self.scenario.setup.meta.get('step_index')}, floor "
+                    f"{self.scenario.setup.meta.get('floor', '?')})"
+                    if self.scenario.type == "gait"
+                    else ""
+                )
             )
         self.wall_run = time.monotonic() - self.wall0
         self.status = "done" if self.completed else "interrupted"
@@ -546,7 +613,14 @@ class SolePlantNode:
                     self._flush_events()
                 closed = self._closed_loop()
             it += 1
-            kb = k if closed else min(k + self.max_batch - 1, run.k_end)
+            if not closed:
+                kb = min(k + self.max_batch - 1, run.k_end)
+            elif self.wall:
+                # a command applies at (arrival + firmware_latency): the plant may compute
+                # that far ahead of the tick it publishes without overtaking one
+                kb = min(k + self.ahead - 1, run.k_end)
+            else:
+                kb = k
             gated = self.lockstep and closed
             # In lockstep the tick is computed while the others still work on the previous
             # sample when that is safe (SoleRun.may_compute_ahead); otherwise wait first.
@@ -563,16 +637,43 @@ class SolePlantNode:
                     break
             for j in range(k, kb + 1):
                 Tj = run.tick_time(j)
-                wait = self.pacer.delay(Tj, time.monotonic())
+                if self.wall:
+                    wait = Tj + self.offset - time.time()  # due at its stamp
+                else:
+                    wait = self.pacer.delay(Tj, time.monotonic())
                 if wait > 0:
                     time.sleep(wait)  # real_time_factor pacing
                 self._publish_tick(samples, j, Tj, snaps[j - k], last=(j == run.k_end))
                 self._last_T = Tj
+                if self.wall:
+                    self._count_lag(time.time() - (Tj + self.offset))
             self.sim_total += (kb - k + 1) / CLOCK_RATE
             k = kb + 1
             if self._diag_due or time.monotonic() - self._last_diag >= self.diag_period:
                 self._publish_diagnostics(self._last_T)
                 self._spin_some(0.0)  # parameter services etc.
+
+    def _begin_pass(self):
+        """Record the pass (ROS time of its first tick, gait step, floor) for the run summary,
+        and stamp this pass's slip onset on the truth."""
+        meta = self.scenario.setup.meta
+        self.onset = slip_onset_time(self.scenario.setup)
+        self.m_truth.slip_onset_time = self._ros_t(self.onset) if self.onset >= 0 else -1.0
+        rec = {"index": self.loops, "t0": self._ros_t(0.0), "t1": None}
+        if self.scenario.type == "gait":
+            rec.update(gait_step=meta.get("step_index"), floor=meta.get("floor"))
+        self.passes.append(rec)
+        del self.passes[:-100000]
+
+    def _count_lag(self, lag: float):
+        """clock wall: how late the tick went out after its stamp (counted, never hidden)."""
+        L = self.lag
+        L["ticks"] += 1
+        L["now_s"] = lag
+        if lag > L["max_s"]:
+            L["max_s"] = lag
+        if lag > self.lag_limit:
+            L["lagging"] += 1
 
     # ------------------------------------------------------------------ publishing
     def _ros_t(self, t):
@@ -680,16 +781,30 @@ class SolePlantNode:
         self._diag_due = False
         self._last_diag = time.monotonic()
         fw, lock = self.fw, self.lock
-        now = (len(lock.timeouts), self.pacer.overruns, fw.refused, len(fw.misses))
-        prev = getattr(self, "_diag_prev", (0, 0, 0, 0))
+        lag = getattr(self, "lag", {"ticks": 0, "lagging": 0, "max_s": 0.0, "now_s": 0.0})
+        now = (
+            len(lock.timeouts),
+            self.pacer.overruns,
+            fw.refused,
+            len(fw.misses),
+            lag["lagging"],
+        )
+        prev = getattr(self, "_diag_prev", (0, 0, 0, 0, 0))
         self._diag_prev = now
-        new_timeouts, new_overruns, new_refused, new_misses = (a - b for a, b in zip(now, prev))
+        new_timeouts, new_overruns, new_refused, new_misses, new_lagging = (
+            a - b for a, b in zip(now, prev)
+        )
         wall = max(time.monotonic() - getattr(self, "wall0", time.monotonic()), 1e-9)
         fq = self.node.get_fully_qualified_name()
         message = (
             f"{self.status}: {self.scenario.name} at {T:.3f} s"
             + (f"; {new_timeouts} new lockstep timeout(s)" if new_timeouts else "")
             + (f"; {new_overruns} new real-time overrun(s)" if new_overruns else "")
+            + (
+                f"; {new_lagging} tick(s) more than {self.lag_limit:g} s behind the wall clock"
+                if new_lagging
+                else ""
+            )
         )
         vals = {
             "scenario": self.scenario.name,
@@ -703,9 +818,16 @@ class SolePlantNode:
             "lockstep_waits": lock.waits,
             "lockstep_timeouts": len(lock.timeouts),
             "realtime_overruns": self.pacer.overruns,
+            "clock": "wall" if self.wall else "sim",
+            "lag_now_s": f"{lag['now_s']:.6f}",
+            "lag_max_s": f"{lag['max_s']:.6f}",
+            "lagging_ticks": lag["lagging"],
         }
         sim = diagnostic_status(
-            f"{fq}: simulation", 1 if new_timeouts or new_overruns else 0, message, vals
+            f"{fq}: simulation",
+            1 if new_timeouts or new_overruns or new_lagging else 0,
+            message,
+            vals,
         )
         fws = diagnostic_status(
             f"{fq}: firmware", 1 if new_refused or new_misses else 0, *fw.status()
@@ -738,6 +860,14 @@ class SolePlantNode:
                 "deadline_misses": self.fw.misses_summary(),
                 "lockstep": {"enabled": self.lockstep, **self.lock.summary()},
                 "realtime_overruns": self.pacer.overruns,
+                "clock": "wall" if self.wall else "sim",
+                "lag": {"limit_s": self.lag_limit, **getattr(self, "lag", {})},
+                "command_latency_s": list(getattr(self, "command_latency", [])),
+                "passes": list(getattr(self, "passes", [])),
+                "walk": {
+                    "floors": self.walk_floors,
+                    "gait_step": self.scenario.setup.meta.get("step_index"),
+                },
                 "published": dict(self.count),
                 "sensors": list(self.run.bank.names),
                 "sole": params_to_dict(self.scenario.setup.params),
