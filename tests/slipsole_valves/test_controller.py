@@ -314,6 +314,17 @@ def test_detector_silence_safe_then_recovery_rule():
     assert any("recovered" in text for _, text in c.events)
 
 
+def test_only_stale_verdicts_are_as_good_as_none_safe():
+    c = ValveController(ControllerConfig(detector_timeout=0.2, recovery_count=2))
+    t = T0
+    for k in range(30):  # every verdict 60 ms old (stale_limit 50 ms), 10 ms apart
+        assert slip(c, t + 0.01 * k, now=t + 0.01 * k + 0.06) is None
+        c.tick(t + 0.01 * k + 0.06)
+    assert c.accepted == 0 and c.rejections == {"slip_state/stale": 30}
+    assert c.state == State.SAFE and c.faults == 1 and c.level() == Health.ERROR
+    assert slip(c, t + 0.4) is None and slip(c, t + 0.401).sequence == 1  # fresh ones: back
+
+
 def test_safe_sends_no_command_and_keeps_the_firing_latch():
     c, _ = fired(detector_timeout=0.1, recovery_count=2, open_duration=0.3)
     assert c.tick(T0 + 0.2) is None and c.state == State.SAFE

@@ -31,7 +31,7 @@ ALLOWED = {
 # the ROS layer: the only modules that may import rclpy (or ROS message modules) at all
 ROS_MODULES = {
     "slipsole_common": {"rosnode.py"},
-    "slipsole_tools": {"demo.py", "bench.py", "bags_bench.py", "latency_bench.py"},
+    "slipsole_tools": {"demo.py", "bench.py", "bags_bench.py", "latency_bench.py", "soak.py"},
 }
 ROS_PACKAGES = (
     "rclpy",

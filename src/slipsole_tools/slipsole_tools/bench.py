@@ -214,7 +214,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument(
-        "--only", choices=["plant", "graph", "bags", "calibrate", "convergence"], default=None
+        "--only",
+        choices=["plant", "graph", "bags", "calibrate", "convergence", "soak"],
+        default=None,
     )
     ap.add_argument(
         "--workers", type=int, default=2, help="calibration: candidate fits in parallel (2 cores)"
@@ -347,6 +349,16 @@ def main(argv=None):
             f"what a perfect model leaves {tf['within']}/{tf['runs']}"
         )
         print(f"wrote {out / 'calibrate_filtered_noise.json'}")
+    if a.only in (None, "soak"):
+        from slipsole_tools import soak
+
+        minutes = 0.5 if a.quick else 10.0
+        print(
+            f"soak: both feet walking in real time for {minutes:g} min, then each node "
+            "killed and restarted ...",
+            flush=True,
+        )
+        soak.bench(minutes * 60.0, out / "soak.json")
     return 0
 
 

@@ -22,7 +22,9 @@ REFILLING  valves closed; waiting to re-arm. Re-arm = the foot has been out of
            the firmware reported a bladder empty after firing and then all
            four not empty; if it never reported one empty (no valve_state),
            refill_time after the close stands in for the report.
-SAFE       no valid slip state for detector_timeout (node clock). SAFE never
+SAFE       no valid slip state for detector_timeout (node clock), counted from the
+           first slip state received: verdicts that all arrive older than stale_limit
+           (a detector or a sole that cannot keep up) are as good as none. SAFE never
            sends any command (neither open nor close): the valves are left as
            the firmware has them. Recovery: recovery_count consecutive valid
            slip states (a rejected one restarts the count) return to the
@@ -277,7 +279,7 @@ class ValveController:
         self._fault = False  # SAFE by the watchdog
         self._recovery_left = 0
         self._phase = _READY
-        self._watch_ref = None  # node time of the last accepted slip state (or start)
+        self._watch_ref = None  # node time of the last accepted slip state (or the first one)
         self._last_stamp = None  # last accepted slip state stamp
         self._last_valve_stamp = None
         self._sequence = 0
@@ -391,7 +393,7 @@ class ValveController:
         return None
 
     def _watchdog(self, now):
-        if self._watch_ref is None:  # armed by the first accepted slip state
+        if self._watch_ref is None:  # armed by the first slip state received
             return
         if not self._fault and now - self._watch_ref > self.config.detector_timeout:
             self._fault = True
@@ -421,6 +423,8 @@ class ValveController:
         now_s = _clock(now_s)
         if now_s is not None:
             self._last_now = now_s
+            if self._watch_ref is None:  # the first slip state, valid or not, starts it
+                self._watch_ref = now_s
             self._watchdog(now_s)
         elif self._last_now is None:
             self.before_clock["slip_state"] += 1
