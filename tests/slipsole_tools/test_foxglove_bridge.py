@@ -26,11 +26,15 @@ WANTED = ("/left/imu", "/left/valve_state", "/left/ground_wrench", "/left/valve_
 
 
 def documented_command() -> list[str]:
-    """The bridge's command line as docs/graph.md shows it (after scripts/ros2run PKG)."""
-    for line in GRAPH_MD.read_text().splitlines():
-        if line.startswith("scripts/ros2run slipsole_tools foxglove_bridge"):
-            return line.split()
-    raise AssertionError("docs/graph.md shows no foxglove_bridge command")
+    """The bridge's command line as docs/graph.md and the README show it (the same line)."""
+    found = {}
+    for doc in (GRAPH_MD, GRAPH_MD.parents[1] / "README.md"):
+        for line in doc.read_text().splitlines():
+            if line.startswith("scripts/ros2run slipsole_tools foxglove_bridge"):
+                found[doc.name] = line.split()
+    assert set(found) == {"graph.md", "README.md"}, found
+    assert found["graph.md"] == found["README.md"]
+    return found["graph.md"]
 
 
 def message_class(typename):

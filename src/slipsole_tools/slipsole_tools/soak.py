@@ -46,7 +46,7 @@ FEET = ("left", "right")
 SCENARIO = "walk.yaml"
 FLOORS = ["dry", "dry", "contaminated"]
 HALF_STEP = 0.35  # s: the right foot's start delay (half of a ~0.7 s step)
-RECORDED = ("valve_command", "valve_controller/state", "valve_state", "truth")
+RECORDED = ("valve_command", "valve_state", "truth")  # the 100 Hz and event topics
 TRUTH_RATE = 100.0  # Hz: the truth is for evaluation; 100 Hz is plenty to see a slip
 
 
@@ -167,7 +167,7 @@ def graph(log_dir: Path, bag_dir: Path, floors, scenario=SCENARIO) -> dict[str, 
             "-p",
             f"truth_rate:={TRUTH_RATE}",
             "-p",
-            "wait_for_subscribers:=[imu, wall_strain]",
+            "wait_for_subscribers:=[imu,wall_strain]",
             "-p",
             "wait_for_publishers:=[valve_command]",
             "-p",
@@ -478,7 +478,22 @@ def run(
         for f in FEET:
             procs[f"{f}/sole_plant"].interrupt()
         probe.wait(lambda: all(f in probe.summaries for f in FEET), 30.0, "the run summaries")
-        probe.spin(2.5)  # the last diagnostics (1 Hz) of the detectors and controllers
+        # the last diagnostics (1 Hz) of the detectors and controllers: once their counts
+        # stop changing (a node that lags works through its queue first)
+        settle_end = time.monotonic() + 30.0
+        last = None
+        while time.monotonic() < settle_end:
+            probe.spin(2.5)
+            now_counts = {
+                (k, key): v[2].get(key)
+                for k, v in probe.diag.items()
+                for key in ("published", "accepted", "rejected_total")
+                if key in v[2]
+            }
+            if now_counts == last:
+                break
+            last = now_counts
+        report["settled"] = now_counts == last
         diag_end = {name: probe.status(f"/{name}:") for name in procs if not name.startswith("bag")}
         for p in procs.values():
             p.interrupt()
