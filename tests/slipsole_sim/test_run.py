@@ -8,7 +8,13 @@ from simutil import SHARE, SOLE_YAML, STANDING, standing, write
 
 from slipsole_sim.firmware import Firmware
 from slipsole_sim.plant import Plant
-from slipsole_sim.run import SoleRun, TruthSampler, build_scenario, resolve_scenario
+from slipsole_sim.run import (
+    SoleRun,
+    TruthSampler,
+    build_scenario,
+    resolve_scenario,
+    walk_overrides,
+)
 from slipsole_sim.scenarios import load_scenario
 from slipsole_sim.sensors import sample_all, sensor_suite_from_dict
 
@@ -97,3 +103,17 @@ def test_ticks_equal_batch_sample_all(tmp_path):
     np.testing.assert_array_equal([o for _, _, _, o in imu], ref["imu_orientation"].values)
     np.testing.assert_array_equal([t for t, _ in strain], ref["strain"].stamps)
     np.testing.assert_array_equal([v for _, v in strain], ref["strain"].values)
+
+
+def test_walk_overrides_draw_the_next_gait_step_on_the_floor_schedule():
+    path = resolve_scenario("walk.yaml")
+    first, _ = build_scenario(path)
+    assert walk_overrides(first, 0) == {"gait": {"step": 0}}
+    over = walk_overrides(first, 4, ["dry", "dry", "contaminated"])
+    assert over == {"gait": {"step": 4, "floor": "dry"}}
+    step5, _ = build_scenario(path, None, True, walk_overrides(first, 5, ["dry", "contaminated"]))
+    assert step5.setup.meta["step_index"] == 5 and step5.setup.meta["floor"] == "contaminated"
+    assert step5.duration != first.duration  # a new draw of the stance time
+    # other scenario types do not walk
+    rig, _ = build_scenario(resolve_scenario("thesis_slip_1mps.yaml"))
+    assert walk_overrides(rig, 3, ["dry"]) == {}

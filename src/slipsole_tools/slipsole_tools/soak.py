@@ -495,9 +495,14 @@ def run(
             last = now_counts
         report["settled"] = now_counts == last
         diag_end = {name: probe.status(f"/{name}:") for name in procs if not name.startswith("bag")}
-        for p in procs.values():
-            p.interrupt()
-        report["exit_codes"] = {name: p.wait(15.0) for name, p in procs.items()}
+        # one SIGINT each: the plants have theirs already (a second one while a node exits
+        # would end it by the signal)
+        codes = {f"{f}/sole_plant": procs[f"{f}/sole_plant"].wait(30.0) for f in FEET}
+        for name, p in procs.items():
+            if name not in codes:
+                p.interrupt()
+        codes.update({name: p.wait(30.0) for name, p in procs.items() if name not in codes})
+        report["exit_codes"] = codes
     finally:
         for p in procs.values():
             p.kill()

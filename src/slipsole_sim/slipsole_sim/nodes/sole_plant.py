@@ -243,11 +243,12 @@ class SolePlantNode:
         self.ahead = max(1, int(math.floor(self.latency * CLOCK_RATE + 1e-9)))
 
     def _load_scenario(self, pass_index: int = 0):
-        if pass_index:
+        if pass_index:  # a loop's next pass: a walk's next step, else the same scenario again
             over = walk_overrides(self.first_scenario, pass_index, self.walk_floors)
-            self.scenario, _ = build_scenario(
-                self.scenario_path, self.sole, self.scenario_valves, over
-            )
+            if over:
+                self.scenario, _ = build_scenario(
+                    self.scenario_path, self.sole, self.scenario_valves, over
+                )
             self.run = SoleRun(self.scenario, self.fw, self.truth_rate)
             return
         self.scenario_path = resolve_scenario(self.scenario_name)
