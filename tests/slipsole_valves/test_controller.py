@@ -209,7 +209,6 @@ BAD = [
     ("slip_state/frame", dict(frame="world")),
     ("slip_state/stale", dict(now=T0 + 0.051)),
     ("slip_state/future", dict(now=T0 - 0.051)),
-    ("slip_state/no_clock", dict(now=None)),
 ]
 
 
@@ -225,6 +224,34 @@ def test_bad_slip_state_never_fires_and_is_counted(reason, kw):
     assert c.accepted == 0 and c.sequence == 0
     # survives: the next valid input fires, as the first command
     assert slip(c, T0 + 0.001).sequence == 1
+
+
+def test_before_the_first_clock_inputs_wait_counted_without_a_rejection():
+    c = ValveController()
+    assert c.on_slip_state(T0, True, 0.9, True, LOADED, 0.3, "sole_link", None) is None
+    assert c.on_valve_state(T0, 0, [False] * 4, [0.0] * 4, [False] * 4, [1e5] * 4, None) is None
+    assert c.before_clock == {"slip_state": 1, "valve_state": 1}
+    assert c.rejections == {} and c.rejected_total == 0 and c.last_rejection == ""
+    assert c.accepted == 0 and c.sequence == 0 and c.state == State.IDLE
+    assert "waiting for the first clock" in c.health().message
+    assert c.summary()["before_clock"] == {"slip_state": 1, "valve_state": 1}
+    assert slip(c, T0 + 0.001).sequence == 1  # the clock runs: the next valid input fires
+
+
+def test_a_clock_that_stops_after_it_ran_is_a_rejection():
+    c = ValveController()
+    assert slip(c, T0, slipping=False) is None
+    assert c.on_slip_state(T0 + 0.001, True, 0.9, True, LOADED, 0.3, "sole_link", None) is None
+    assert c.rejections == {"slip_state/no_clock": 1} and c.last_rejection == "slip_state/no_clock"
+    assert c.last_outcome.startswith("rejected slip_state/no_clock")
+    assert c.sequence == 0 and c.before_clock == {"slip_state": 0, "valve_state": 0}
+    assert slip(c, T0 + 0.002).sequence == 1
+
+
+def test_a_restarted_controller_numbers_after_the_firmwares_last_applied_command():
+    c = ValveController()
+    assert c.on_valve_state(T0, 6, [True] * 4, [1.0] * 4, [False] * 4, [1e5] * 4, T0) is None
+    assert slip(c, T0 + 0.001).sequence == 7  # the firmware applied 6 of a predecessor
 
 
 def test_nan_stamp_and_out_of_order_stamps():
@@ -285,6 +312,17 @@ def test_detector_silence_safe_then_recovery_rule():
     cmd = slip(c, t + 0.005)  # 3rd valid in a row: ARMED, fires
     assert cmd.sequence == 1 and c.state == State.FIRED
     assert any("recovered" in text for _, text in c.events)
+
+
+def test_only_stale_verdicts_are_as_good_as_none_safe():
+    c = ValveController(ControllerConfig(detector_timeout=0.2, recovery_count=2))
+    t = T0
+    for k in range(30):  # every verdict 60 ms old (stale_limit 50 ms), 10 ms apart
+        assert slip(c, t + 0.01 * k, now=t + 0.01 * k + 0.06) is None
+        c.tick(t + 0.01 * k + 0.06)
+    assert c.accepted == 0 and c.rejections == {"slip_state/stale": 30}
+    assert c.state == State.SAFE and c.faults == 1 and c.level() == Health.ERROR
+    assert slip(c, t + 0.4) is None and slip(c, t + 0.401).sequence == 1  # fresh ones: back
 
 
 def test_safe_sends_no_command_and_keeps_the_firing_latch():

@@ -216,7 +216,7 @@ def main(argv=None):
     ap.add_argument("--out", default="out/bench")
     ap.add_argument(
         "--only",
-        choices=["plant", "graph", "bags", "calibrate", "convergence", "population"],
+        choices=["plant", "graph", "bags", "calibrate", "convergence", "population", "soak"],
         default=None,
     )
     ap.add_argument(
@@ -371,6 +371,16 @@ def main(argv=None):
             f"what a perfect model leaves {tf['within']}/{tf['runs']}"
         )
         print(f"wrote {out / 'calibrate_filtered_noise.json'}")
+    if a.only in (None, "soak"):
+        from slipsole_tools import soak
+
+        minutes = 0.5 if a.quick else 10.0
+        print(
+            f"soak: both feet walking in real time for {minutes:g} min, then each node "
+            "killed and restarted ...",
+            flush=True,
+        )
+        soak.bench(minutes * 60.0, out / "soak.json")
     return 0
 
 
