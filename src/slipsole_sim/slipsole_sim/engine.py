@@ -40,6 +40,19 @@ from .physics.effects import (
     rubber_shear_coefficient,
     rubber_shear_rate,
 )
+from .physics.film import (
+    F_HSUP,
+    FILM_PARAM_NAMES,
+    N_FILM_PARAMS,
+    asperity_load,
+    film_drag_coefficient,
+    film_implicit_step,
+    film_load_share,
+    film_thickness,
+    sliding_friction_from_film,
+    static_capacity_from_film,
+    supply_separation,
+)
 from .physics.friction import (
     COULOMB,
     FRICTION_LAWS,
@@ -174,6 +187,9 @@ PARAM_NAMES = [
     "rc_k",
     "rc_c",
     "w_donset",
+    # the contaminant film under the sole (physics/film.py, docs/friction.md): off on a dry floor
+    "fm_on",
+    *["fm_" + n for n in FILM_PARAM_NAMES],
 ]
 # Indices of the parameter vector, one constant per entry (numba freezes module-level ints
 # into the compiled code); PARAM_NAMES lists the same names in the same order.
@@ -288,7 +304,10 @@ PARAM_NAMES = [
     P_RC_K,
     P_RC_C,
     P_W_DONSET,
-) = range(len(PARAM_NAMES))
+    P_FM_ON,
+) = range(len(PARAM_NAMES) - N_FILM_PARAMS)
+P_FM0 = P_FM_ON + 1  # the film vector (FILM_PARAM_NAMES order) is P[P_FM0 : P_FM1]
+P_FM1 = P_FM0 + N_FILM_PARAMS
 PI = {n: i for i, n in enumerate(PARAM_NAMES)}
 N_PARAMS = len(PARAM_NAMES)
 
@@ -314,7 +333,10 @@ DEV_IDX = 24
 DSTEP = 25
 DFCOEF0 = 26  # Haaland friction factor per bladder, carried between calls (26..29)
 DPREV_V2 = 30  # |vx2| at the previous step start (locates the trigger's crossing)
-N_DISC = 31
+DFILM = 31  # film separation d of the contaminant film (physics/film.py), m; 0 on a dry floor
+DFILM_WA = 32  # what the asperities carry at that d, W_a(d), N (held with d through a substep)
+DFILM_DRAG = 33  # the film's drag coefficient at that d, N s/m
+N_DISC = 34
 
 # recorded columns
 OUT_NAMES = [
@@ -362,6 +384,9 @@ OUT_NAMES = [
     "ext_fy1",
     "gap",
     "inner_load",
+    "film_thickness",  # average gap h(d) of the contaminant film, m (0: dry floor)
+    "film_share",  # fraction of the ground normal force the contaminant carries (0: dry)
+    "film_separation",  # mean-plane separation d of sole and floor roughness, m (0: dry)
 ]
 OC = {n: i for i, n in enumerate(OUT_NAMES)}
 N_OUT = len(OUT_NAMES)
@@ -479,6 +504,9 @@ def pack_params(p, drive_x=False, drive_y=False, trigger=None):
     P[P_RC_M] = rc.mass
     P[P_RC_K] = rig_stiffness(rc.mass, rc.frequency)
     P[P_RC_C] = rig_damping(rc.mass, rc.frequency, rc.damping_ratio)
+    if p.floor.wet:
+        P[P_FM_ON] = 1.0
+        P[P_FM0:P_FM1] = p.floor.film_parameters()
     if trigger is not None:
         P[P_TRIG_ON] = 1.0
         P[P_TRIG_V] = trigger[0]
@@ -636,6 +664,84 @@ def _bladder_dn(P, n_i, gap, frac, fcoef, p_atm, T):
 def _friction_force_sliding(law, N, v, direction, mu_s, mu_k, vs, sexp, visc):
     mu = kinetic_coefficient(law, v, mu_s, mu_k, vs, sexp, visc)
     return -mu * N * direction
+
+
+@njit(cache=True)
+def _ground_normal_force(P, S, D):
+    """(penetration, contact normal force) of the floor contact at state S (eq. 2.1-2.5, the
+    same force ``evaluate`` computes)."""
+    rig = P[P_RC_ON] > 0.5
+    dB = P[P_BASE_Y] + (S[SYB] if rig else 0.0) - S[SY2]
+    ddB = (S[SVYB] if rig else 0.0) - S[SVY2]
+    v0B = max(D[DGC_V0] if D[DGC_ON] > 0.5 else ddB, P[P_GC_VMIN])
+    NB = contact_force(
+        int(P[P_GC_MODEL]), P[P_GC_K], P[P_GC_N], P[P_GC_CR], P[P_GC_D], dB, ddB, v0B
+    )
+    return dB, NB
+
+
+@njit(cache=True)
+def _film_extra_coefficient(P, S, NB):
+    """COF the named extensions add to the film's asperity contacts (impact_cof_rise,
+    rubber_shear; both off by default)."""
+    mu = impact_cof_rise(NB, P[P_GF_RISE], P[P_GF_RISE_REF], P[P_GF_RISE_SCALE])
+    if P[P_RS_ON] > 0.5:
+        mu += rubber_shear_coefficient(S[SZS], P[P_RS_MU])
+    return mu
+
+
+@njit(cache=True)
+def film_set(P, D, d):
+    """Put the film at separation d: D[DFILM] and what friction reads of it, the asperities'
+    load W_a(d) and the drag coefficient (physics/film.py), held until the next film step."""
+    fp = P[P_FM0:P_FM1]
+    D[DFILM] = d
+    D[DFILM_WA] = asperity_load(d, fp)
+    D[DFILM_DRAG] = film_drag_coefficient(d, fp)
+
+
+@njit(cache=True)
+def _film_sliding_friction(P, S, D, NB, v):
+    """Surface B sliding on a contaminated floor: mixed-lubrication friction magnitude at the
+    film state (physics/film.py mixed_friction_force, F = mu_k,b min(W_a, N) + drag |v|) plus
+    the extensions' COF on the asperities' share of the load (N)."""
+    fp = P[P_FM0:P_FM1]
+    f = sliding_friction_from_film(D[DFILM_WA], D[DFILM_DRAG], NB, v, fp)
+    mu = _film_extra_coefficient(P, S, NB)
+    if mu != 0.0:
+        f += mu * min(NB, D[DFILM_WA])
+    return f
+
+
+@njit(cache=True)
+def _film_static_capacity(P, S, D, NB):
+    """Surface B's static limit on a contaminated floor: the asperities' share of the load only
+    (a Newtonian film holds no shear at rest; physics/film.py static_friction_capacity) (N)."""
+    fp = P[P_FM0:P_FM1]
+    f = static_capacity_from_film(D[DFILM_WA], NB, fp)
+    mu = _film_extra_coefficient(P, S, NB)
+    if mu != 0.0:
+        f += mu * min(NB, D[DFILM_WA])
+    return f
+
+
+@njit(cache=True)
+def _film_step(P, S, D, h):
+    """Advance the film separation over a substep h after RK4 (operator splitting): backward
+    Euler of the squeeze-lift-asperity balance under the substep's end normal force and
+    sliding speed (film_implicit_step; stiff, unconditionally stable). Off the floor by more
+    than the contaminant layer the floor re-wets: the film is the full layer again."""
+    fp = P[P_FM0:P_FM1]
+    dB, NB = _ground_normal_force(P, S, D)
+    if dB <= 0.0:
+        if -dB >= fp[F_HSUP]:  # lifted clear of the layer
+            if D[DFILM] != supply_separation(fp):
+                film_set(P, D, supply_separation(fp))
+            return
+        NB = 0.0  # within the layer: the film refills at the viscous rate
+    d = film_implicit_step(D[DFILM], max(NB, 0.0), S[SVX2], fp, h)
+    if d != D[DFILM]:
+        film_set(P, D, d)
 
 
 @njit(cache=True)
@@ -798,7 +904,9 @@ def evaluate(P, S, D, t, ftab, dtab, fcoef, mode, aux):
                 P[P_IF_VISC],
             )
     if NB > 0.0 and not lockB:
-        if lawB == LUGRE:
+        if P[P_FM_ON] > 0.5:
+            fB = -_film_sliding_friction(P, S, D, NB, vrB) * mode[3]
+        elif lawB == LUGRE:
             dzB = lugre_bristle_rate(vrB, S[SZB], P[P_GF_S0], P[P_GF_MUS], P[P_GF_MUK], P[P_GF_VS])
             fB = lugre_friction_force(NB, vrB, S[SZB], dzB, P[P_GF_S0], P[P_GF_S1], P[P_GF_S2])
         elif lawB == NAIVE:
@@ -1002,7 +1110,9 @@ def _decide_modes(P, S, D, t, ftab, dtab, fcoef, mode, aux):
                 NA, P[P_IF_RISE], P[P_IF_RISE_REF], P[P_IF_RISE_SCALE]
             )
             excessA = abs(fA) - muA * NA if NA > 0.0 else 1.0
-        if mode[1] > 0.5:
+        if mode[1] > 0.5 and P[P_FM_ON] > 0.5:
+            excessB = abs(fB) - _film_static_capacity(P, S, D, NB) if NB > 0.0 else 1.0
+        elif mode[1] > 0.5:
             muB = P[P_GF_MUS] + impact_cof_rise(
                 NB, P[P_GF_RISE], P[P_GF_RISE_REF], P[P_GF_RISE_SCALE]
             )
@@ -1125,6 +1235,15 @@ def _record(P, S, D, t, ftab, dtab, fcoef, mode, aux, out, row):
     out[row, 41] = aux[b + 15]
     out[row, 42] = gap
     out[row, 43] = aux[b + 28]
+    if P[P_FM_ON] > 0.5:
+        fp = P[P_FM0:P_FM1]
+        out[row, 44] = film_thickness(D[DFILM], fp)
+        out[row, 45] = film_load_share(D[DFILM], aux[b + 0], fp)
+        out[row, 46] = D[DFILM]
+    else:
+        out[row, 44] = 0.0
+        out[row, 45] = 0.0
+        out[row, 46] = 0.0
 
 
 @njit(cache=True)
@@ -1375,6 +1494,7 @@ def run(P, S, D, t, t_end, ftab, dtab, events, rec_every, out, row0):
     k4 = np.zeros(N_AUX)
     S2 = np.empty(N_STATE)
     pre = np.zeros(4)
+    film = P[P_FM_ON] > 0.5
     row = row0
     max_rows = out.shape[0]
     for _step in range(n_steps):
@@ -1437,6 +1557,8 @@ def run(P, S, D, t, t_end, ftab, dtab, events, rec_every, out, row0):
                 first = False
                 # k4 is the derivative at the RK4 end-point estimate S + h k3: the end slope
                 _contact_bookkeeping(P, S, D, pre, k1, k4, hh)
+                if film:
+                    _film_step(P, S, D, hh)
             t_seg = tb
         D[DSTEP] += 1
     return D[DSTEP] * dt, row - row0

@@ -18,6 +18,7 @@ import yaml
 from slipsole_common import schema
 from slipsole_common.schema import ParameterError, flatten, param, unflatten
 
+from .floors import CONTAMINANTS, FOOTWEAR, SURFACES
 from .physics.air import LOHM_K_AIR_SI
 
 __all__ = [
@@ -398,6 +399,85 @@ class Integrator:
             )
 
 
+@dataclass
+class FloorFilm:
+    """The floor under the sole: a contaminant film between outsole and floor (docs/friction.md,
+    physics/film.py; the parameter sets and their sources in floors.py). Dry by default: no
+    film, surface B's friction is ``ground_friction`` unchanged."""
+
+    contaminant: str = param(
+        "dry",
+        choices=tuple(CONTAMINANTS),
+        desc="liquid on the floor, by name (floors.CONTAMINANTS: viscosity, layer depth and "
+        "the wetted asperities' boundary COF, each with its source, docs/friction.md); dry: no "
+        "film, ground_friction's law and COFs apply as before; any other: the film's "
+        "mixed-lubrication friction replaces ground_friction (coulomb or stribeck only)",
+    )
+    surface: str = param(
+        "vinyl",
+        choices=tuple(SURFACES),
+        desc="floor surface, by name (floors.SURFACES: RMS roughness from the HSE Rz bands, "
+        "docs/friction.md); unused on a dry floor",
+    )
+    footwear: str = param(
+        "treaded",
+        choices=tuple(FOOTWEAR),
+        desc="outsole under the heel, by name (floors.FOOTWEAR: pads, inclination, drainage "
+        "cell, rubber; treaded drains the film, worn/untreaded carry a wedge lift, "
+        "docs/friction.md); unused on a dry floor",
+    )
+    boundary_reference_pressure: float = param(
+        2.0e5,
+        unit="Pa",
+        lo=0.0,
+        hi=1e8,
+        lo_open=True,
+        desc="nominal pressure at which the boundary COFs hold (slip testers: 250-500 N on "
+        "~0.2 dm^2 of heel, Iraqi et al. 2018); matters only with pressure_exponent > 0",
+    )
+    pressure_exponent: float = param(
+        0.0,
+        lo=0.0,
+        hi=1.0,
+        desc="n of rubber's mu ~ p^(-n) (F9): 0 Amontons, many asperities (chosen); 1/3 one "
+        "Hertzian contact (Schallamach 1952)",
+    )
+    flow_factor: bool = param(
+        True,
+        desc="Patir-Cheng (1978) pressure-flow factor in the squeeze flow (F8); False: "
+        "smooth-film flow",
+    )
+    channel_depth: float = param(
+        0.5,
+        lo=0.0,
+        hi=10.0,
+        lo_open=True,
+        desc="flow film held at this x sigma once the asperities touch (the valleys keep "
+        "draining; chosen, docs/friction.md)",
+    )
+
+    def model(self):
+        """The floors.FilmModel of these choices."""
+        from .floors import FilmModel
+
+        return FilmModel(
+            boundary_reference_pressure=self.boundary_reference_pressure,
+            pressure_exponent=self.pressure_exponent,
+            flow_factor=self.flow_factor,
+            channel_depth=self.channel_depth,
+        )
+
+    @property
+    def wet(self) -> bool:
+        return not CONTAMINANTS[self.contaminant].dry
+
+    def film_parameters(self):
+        """The film vector (physics.film.FILM_PARAM_NAMES) of this floor (floors.film_parameters)."""
+        from .floors import film_parameters
+
+        return film_parameters(self.contaminant, self.surface, self.footwear, self.model())
+
+
 # ---- named model extensions (docs/calibration.md); each off by default, so every result of the
 # thesis model is unchanged until a calibration (or a user) switches one on
 @dataclass
@@ -490,6 +570,7 @@ class SoleParams:
     ground_contact: Contact = field(default_factory=Contact)
     inner_contact: Contact = field(default_factory=_inner_contact)
     ground_friction: Friction = field(default_factory=Friction)
+    floor: FloorFilm = field(default_factory=FloorFilm)
     inner_friction: Friction = field(default_factory=_inner_friction)
     environment: Environment = field(default_factory=Environment)
     integrator: Integrator = field(default_factory=Integrator)
@@ -520,6 +601,12 @@ class SoleParams:
             raise ParameterError(
                 f"{path}.inner_contact.engage_gap",
                 "an attached sole cannot engage inner contact above its walls",
+            )
+        if self.floor.wet and self.ground_friction.law not in ("coulomb", "stribeck"):
+            raise ParameterError(
+                f"{path}.ground_friction.law",
+                f"a contaminated floor ({self.floor.contaminant}) takes its friction from the "
+                f"film (coulomb or stribeck stick test); {self.ground_friction.law!r} has none",
             )
 
 

@@ -16,6 +16,7 @@ from . import engine as E
 from .params import SoleParams
 from .physics.air import ideal_gas_moles, ideal_gas_pressure
 from .physics.contact import hertz_contact_force
+from .physics.film import steady_separation, supply_separation
 from .physics.walls import axial_wall_force
 
 ALL_BLADDERS = 0b1111
@@ -111,6 +112,14 @@ class Plant:
         self.D[E.DPREV_X2] = S[E.SX2]
         self.D[E.DDIR_A] = np.sign(S[E.SVX1] - S[E.SVX2])
         self.D[E.DDIR_B] = np.sign(S[E.SVX2])
+        if p.floor.wet:
+            # the film: drained to its steady state under a sole that stands (or slides) on the
+            # floor at the start, the full contaminant layer under one about to touch down
+            fp = self.P[E.P_FM0 : E.P_FM1]
+            if self.D[E.DGC_ON] > 0.5 and load_ground > 0.0:
+                E.film_set(self.P, self.D, steady_separation(load_ground, abs(S[E.SVX2]), fp))
+            else:
+                E.film_set(self.P, self.D, supply_separation(fp))
 
     def vertical_support(self, gap: float) -> float:
         """Static upward force of air, walls and inner contact on M1 at a given gap (N)."""

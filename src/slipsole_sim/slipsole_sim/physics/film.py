@@ -93,6 +93,9 @@ def rectangle_squeeze_factor(length, width):
     return 1.0 - 192.0 * a / (math.pi**5 * b) * s
 
 
+SQUARE_SQUEEZE_FACTOR = rectangle_squeeze_factor(1.0, 1.0)  # f(1) = 0.4217, a square plate
+
+
 @njit(cache=True)
 def squeeze_film_load_rectangle(mu_f, length, width, h, hdot):
     """Reynolds squeeze film of a parallel a x b plate (a <= b):
@@ -374,6 +377,8 @@ def lift_film_thickness(d, fp):
 @njit(cache=True)
 def film_lift(d, v, fp):
     """Hydrodynamic lift of all pads at sliding speed v: n x the slider load at the outlet film (N)."""
+    if fp[F_INCL] <= 0.0:
+        return 0.0  # flat pads: parallel plates carry no load (wedge_load_coefficient(0) = 0)
     h = lift_film_thickness(d, fp)
     K = pad_convergence(fp[F_INCL], fp[F_LEN], h)
     return fp[F_NPADS] * hydrodynamic_lift(fp[F_MU], v, fp[F_LEN], fp[F_WID], h, K)
@@ -405,7 +410,7 @@ def squeeze_coefficient(fp):
     """C0 of the land's squeeze film, W_sq = C0 (-dh/dt) / (phi_x d^3): the land drains in square
     cells of side l (rectangle squeeze, a = b = l), A_land / l^2 of them: f(1) mu_f A_land l^2 (N s m)."""
     ell = fp[F_DRAIN]
-    return rectangle_squeeze_factor(ell, ell) * fp[F_MU] * land_area(fp) * ell * ell
+    return SQUARE_SQUEEZE_FACTOR * fp[F_MU] * land_area(fp) * ell * ell
 
 
 @njit(cache=True)
@@ -459,15 +464,43 @@ def boundary_coefficient(w_asp, mu_ref, fp):
 
 
 @njit(cache=True)
-def film_shear_force(d, v, fp):
-    """Viscous drag of the film: the slider drag at the wet part's mean gap, on the wet part
-    (fraction Phi(Lambda), mean gap h / Phi): n F_slider(h) Phi^2 (N)."""
+def film_drag_coefficient(d, fp):
+    """Viscous drag of the film per unit sliding speed: the slider drag at the wet part's mean
+    gap, on the wet part (fraction Phi(Lambda), mean gap h / Phi): n F_slider(h, |v| = 1) Phi^2
+    (N s/m)."""
     if fp[F_MU] <= 0.0:
         return 0.0
     h = film_thickness(d, fp)
     K = pad_convergence(fp[F_INCL], fp[F_LEN], h)
     wet = 1.0 - gaussian_height_integral_0(d / fp[F_SIGMA])
-    return fp[F_NPADS] * slider_friction_force(fp[F_MU], v, fp[F_LEN], fp[F_WID], h, K) * wet * wet
+    return fp[F_NPADS] * slider_friction_force(fp[F_MU], 1.0, fp[F_LEN], fp[F_WID], h, K) * wet * wet
+
+
+@njit(cache=True)
+def film_shear_force(d, v, fp):
+    """Viscous drag of the film at sliding speed v: film_drag_coefficient x |v| (Couette-type
+    shear, linear in the speed at a given film) (N)."""
+    return film_drag_coefficient(d, fp) * abs(v)
+
+
+@njit(cache=True)
+def sliding_friction_from_film(w_asp, drag, load, v, fp):
+    """Sliding friction magnitude at a film whose asperities carry up to w_asp and whose drag
+    coefficient is ``drag``: F = mu_k,b(p_a) min(W_a, N) + drag |v|; dry floor: mu_k N (N)."""
+    if load <= 0.0:
+        return 0.0
+    w = min(load, w_asp) if fp[F_MU] > 0.0 else load
+    return boundary_coefficient(w, fp[F_MUK], fp) * w + drag * abs(v)
+
+
+@njit(cache=True)
+def static_capacity_from_film(w_asp, load, fp):
+    """Static friction limit at a film whose asperities carry up to w_asp: mu_s,b(p_a) min(W_a, N)
+    (a Newtonian film holds no shear at rest); dry floor: mu_s N (N)."""
+    if load <= 0.0:
+        return 0.0
+    w = min(load, w_asp) if fp[F_MU] > 0.0 else load
+    return boundary_coefficient(w, fp[F_MUS], fp) * w
 
 
 @njit(cache=True)
@@ -476,8 +509,8 @@ def mixed_friction_force(d, load, v, fp):
     shear, F = mu_k,b(p_a) min(W_a, N) + F_film; dry floor: mu_k N (Coulomb) (N)."""
     if load <= 0.0:
         return 0.0
-    w = asperity_share(d, load, fp)
-    return boundary_coefficient(w, fp[F_MUK], fp) * w + film_shear_force(d, v, fp)
+    w_asp = asperity_load(d, fp) if fp[F_MU] > 0.0 else load
+    return sliding_friction_from_film(w_asp, film_drag_coefficient(d, fp), load, v, fp)
 
 
 @njit(cache=True)
@@ -486,8 +519,8 @@ def static_friction_capacity(d, load, fp):
     shear at rest; dry floor: mu_s N (N)."""
     if load <= 0.0:
         return 0.0
-    w = asperity_share(d, load, fp)
-    return boundary_coefficient(w, fp[F_MUS], fp) * w
+    w_asp = asperity_load(d, fp) if fp[F_MU] > 0.0 else load
+    return static_capacity_from_film(w_asp, load, fp)
 
 
 @njit(cache=True)
@@ -526,36 +559,44 @@ def mixed_friction_coefficient(load, v, fp):
 @njit(cache=True)
 def film_implicit_step(d0, load, v, fp, dt):
     """Backward Euler step of the film, d = d0 + dt f(d) with f = film_separation_rate (stiff in
-    deep asperity contact): Newton from d0 on a finite-difference slope, bisection whenever it
-    leaves the bracket [-100 sigma, supply separation] (m)."""
+    deep asperity contact): g(d) = d - d0 - dt f(d) = 0 by a Newton step on a finite-difference
+    slope from d0, then secant steps, bisection whenever an iterate leaves the bracket
+    [-100 sigma, supply separation] (m)."""
     if fp[F_MU] <= 0.0 or dt <= 0.0:
         return d0
     sigma = fp[F_SIGMA]
     a = -100.0 * sigma
     b = supply_separation(fp)
     d0 = min(d0, b)
-    gb = b - d0 - dt * film_separation_rate(b, load, v, fp)
-    if gb <= 0.0:
-        return b
-    d = d0
     tol = 1e-9 * sigma
+    g = -dt * film_separation_rate(d0, load, v, fp)  # g(d0); g increases with d
+    if abs(g) < tol:
+        return d0
+    if g > 0.0:
+        b = d0  # the film thins
+    else:
+        if b - d0 - dt * film_separation_rate(b, load, v, fp) <= 0.0:
+            return b  # it refills up to the layer within the step
+        a = d0
+    step = 1e-6 * sigma
+    slope = (step - dt * film_separation_rate(d0 + step, load, v, fp) - g) / step
+    d = d0
     for _ in range(100):
-        g = d - d0 - dt * film_separation_rate(d, load, v, fp)
-        if abs(g) < tol:
-            return d
-        if g > 0.0:
-            b = d
-        else:
-            a = d
-        step = 1e-6 * sigma
-        g2 = d + step - d0 - dt * film_separation_rate(d + step, load, v, fp)
-        slope = (g2 - g) / step
         dn = d - g / slope if slope > 0.0 else 0.5 * (a + b)
         if not (a < dn < b):
             dn = 0.5 * (a + b)
         if abs(dn - d) < tol:
             return dn
+        gn = dn - d0 - dt * film_separation_rate(dn, load, v, fp)
+        if abs(gn) < tol:
+            return dn
+        if gn > 0.0:
+            b = dn
+        else:
+            a = dn
+        slope = (gn - g) / (dn - d)
         d = dn
+        g = gn
     return d
 
 
