@@ -202,7 +202,13 @@ def test_impact_cof_rise_raises_friction_only_above_its_reference_load():
 def test_parameter_vector_constants_match_their_names():
     # engine.P_<NAME> are written out (no globals() injection); same order as PARAM_NAMES
     from slipsole_sim import engine as E
+    from slipsole_sim.physics.film import FI
 
     assert E.N_PARAMS == len(E.PARAM_NAMES) == len(set(E.PARAM_NAMES))
     for i, name in enumerate(E.PARAM_NAMES):
+        if name.startswith("fm_") and name != "fm_on":
+            # the film block is one slice P[P_FM0:P_FM1] in physics/film.py's order
+            assert E.P_FM0 + FI[name[3:]] == i == E.PI[name], name
+            continue
         assert getattr(E, f"P_{name.upper()}") == i == E.PI[name], name
+    assert E.P_FM1 == E.N_PARAMS

@@ -88,6 +88,14 @@
         impact_cof_rise: 0.0
         impact_cof_ref: 1000.0
         impact_cof_scale: 500.0
+      floor:
+        contaminant: dry
+        surface: vinyl
+        footwear: treaded
+        boundary_reference_pressure: 200000.0
+        pressure_exponent: 0.0
+        flow_factor: true
+        channel_depth: 0.5
       inner_friction:
         law: coulomb
         mu_s: 1.0

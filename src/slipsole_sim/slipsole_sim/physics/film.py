@@ -473,7 +473,9 @@ def film_drag_coefficient(d, fp):
     h = film_thickness(d, fp)
     K = pad_convergence(fp[F_INCL], fp[F_LEN], h)
     wet = 1.0 - gaussian_height_integral_0(d / fp[F_SIGMA])
-    return fp[F_NPADS] * slider_friction_force(fp[F_MU], 1.0, fp[F_LEN], fp[F_WID], h, K) * wet * wet
+    return (
+        fp[F_NPADS] * slider_friction_force(fp[F_MU], 1.0, fp[F_LEN], fp[F_WID], h, K) * wet * wet
+    )
 
 
 @njit(cache=True)
