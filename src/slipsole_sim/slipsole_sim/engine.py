@@ -41,13 +41,16 @@ from .physics.effects import (
     rubber_shear_rate,
 )
 from .physics.film import (
+    F_CHAN,
     F_HSUP,
+    F_SIGMA,
     FILM_PARAM_NAMES,
     N_FILM_PARAMS,
     asperity_load,
     film_drag_coefficient,
     film_implicit_step,
     film_load_share,
+    film_separation_rate,
     film_thickness,
     sliding_friction_from_film,
     static_capacity_from_film,
@@ -725,12 +728,19 @@ def _film_static_capacity(P, S, D, NB):
     return f
 
 
+FILM_MAX_CHANGE = 0.03  # largest film change per film substep, x max(h, channel_depth sigma)
+FILM_MAX_SUBSTEPS = 128  # film substeps per integrator substep, at most
+
+
 @njit(cache=True)
 def _film_step(P, S, D, h):
     """Advance the film separation over a substep h after RK4 (operator splitting): backward
     Euler of the squeeze-lift-asperity balance under the substep's end normal force and
-    sliding speed (film_implicit_step; stiff, unconditionally stable). Off the floor by more
-    than the contaminant layer the floor re-wets: the film is the full layer again."""
+    sliding speed (film_implicit_step; stiff, unconditionally stable), in equal film substeps
+    where the film moves fast: as many (up to FILM_MAX_SUBSTEPS) as keep the explicit change
+    per substep within FILM_MAX_CHANGE of the film thickness (a fresh full film squeezes in
+    microseconds; one backward Euler step over h would hold it too thick). Off the floor by
+    more than the contaminant layer the floor re-wets: the film is the full layer again."""
     fp = P[P_FM0:P_FM1]
     dB, NB = _ground_normal_force(P, S, D)
     if dB <= 0.0:
@@ -739,7 +749,15 @@ def _film_step(P, S, D, h):
                 film_set(P, D, supply_separation(fp))
             return
         NB = 0.0  # within the layer: the film refills at the viscous rate
-    d = film_implicit_step(D[DFILM], max(NB, 0.0), S[SVX2], fp, h)
+    N = max(NB, 0.0)
+    v = S[SVX2]
+    d = D[DFILM]
+    scale = FILM_MAX_CHANGE * max(film_thickness(d, fp), fp[F_CHAN] * fp[F_SIGMA])
+    n = int(math.ceil(abs(film_separation_rate(d, N, v, fp)) * h / scale))
+    n = min(max(n, 1), FILM_MAX_SUBSTEPS)
+    hf = h / n
+    for _k in range(n):
+        d = film_implicit_step(d, N, v, fp, hf)
     if d != D[DFILM]:
         film_set(P, D, d)
 
