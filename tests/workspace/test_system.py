@@ -15,7 +15,7 @@ from sensor_msgs.msg import Imu
 from slipsole_common.rosnode import SENSOR_QOS, latched, reliable, s_to_stamp
 from slipsole_msgs.msg import SlipState, ValveCommand, ValveState
 from slipsole_sim.scenarios import load_scenario, package_share
-from slipsole_tools import demo
+from slipsole_tools import demo, film_answer
 
 pytestmark = pytest.mark.system
 SIM = ["-p", "use_sim_time:=true"]
@@ -71,11 +71,16 @@ def graph(tmp_path, scenario, armed=True, body_mass=70.0, plant_args=(), ns=None
     return nodes, plant
 
 
-def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros_domain):
+def test_slip_armed_is_detected_actuated_and_matches_the_closed_loop_answer(tmp_path, ros_domain):
+    # the demo floor is physical (vegetable oil on vinyl, treaded heel; docs/friction.md), and
+    # on it the armed sole does not shorten the slip (slipsole_tools.film_answer, the closed
+    # loop without DDS): the live graph must measure the same slip, armed and disarmed
     sc = load_scenario(DEMO)
+    assert sc.setup.params.floor.wet and sc.setup.params.ground_friction.impact_cof_rise == 0.0
     body = sc.setup.meta["body_mass"]
+    mu_k = demo.floor_report(sc.setup.params)["mu_k"]
     bags = {
-        mode: demo.run_mode(mode, DEMO, tmp_path, body, sc.setup.params.ground_friction.mu_k)["bag"]
+        mode: demo.run_mode(mode, DEMO, tmp_path, body, mu_k)["bag"]
         for mode in ("armed", "disarmed")
     }
     d = demo.analyse(bags["disarmed"], sc)
@@ -84,9 +89,21 @@ def test_slip_armed_is_detected_actuated_and_shorter_than_disarmed(tmp_path, ros
     assert a["detection_latency_s"] is not None and 0.0 <= a["detection_latency_s"] < 0.05
     assert d["detection_latency_s"] is not None
     assert a["actuated"] and not d["actuated"]
-    # the same slip: shorter and slower with the valves fired
-    assert a["slip_distance_m"] < d["slip_distance_m"]
-    assert a["peak_slip_velocity_mps"] < d["peak_slip_velocity_mps"]
+    # the same slip as the closed loop without DDS measures, armed and disarmed
+    r0, _, _ = film_answer.closed_loop(sc, armed=False)
+    ra, cmds, _ = film_answer.closed_loop(sc, armed=True)
+    onset = d["slip_onset_s"]
+    for live, r in ((d, r0), (a, ra)):
+        m = film_answer.slip_measures(r, onset)
+        assert live["slip_distance_m"] == pytest.approx(m["slip_distance_m"], abs=2e-3)
+        assert live["peak_slip_velocity_mps"] == pytest.approx(m["peak_speed_mps"], abs=1e-2)
+    assert a["valve_command_s"] == pytest.approx(cmds[0]["stamp"], abs=2e-3)
+    # the valves changed the slip, and the demo's verdict is the measured one
+    assert abs(a["peak_slip_velocity_mps"] - d["peak_slip_velocity_mps"]) > 0.01
+    v = demo.verdict({"armed": a, "disarmed": d, "floor": demo.floor_report(sc.setup.params)})
+    m0 = film_answer.slip_measures(r0, onset)["slip_distance_m"]
+    ma = film_answer.slip_measures(ra, onset)["slip_distance_m"]
+    assert v["helped"] == (ma < m0 - film_answer.HELP_MARGIN_M)
     assert d["peak_slip_velocity_mps"] > 0.5  # disarmed, it is a dangerous slip
 
 

@@ -8,6 +8,7 @@ the recorded bags: ground truth from the plant's ``truth`` topic (evaluation onl
 detection from ``slip_state``, the actuation from ``valve_command`` / ``valve_state``, the
 friction balance from the monitor's ``friction_impulse``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -36,6 +37,7 @@ def log(msg):
 
 def _exe(pkg, exe):
     from ament_index_python.packages import get_package_prefix
+
     return str(Path(get_package_prefix(pkg)) / "lib" / pkg / exe)
 
 
@@ -43,8 +45,9 @@ class Proc:
     def __init__(self, name, cmd, env, logdir: Path):
         self.name = name
         self.out = open(logdir / f"{name}.log", "w")
-        self.p = subprocess.Popen(cmd, stdout=self.out, stderr=subprocess.STDOUT, env=env,
-                                  start_new_session=True)
+        self.p = subprocess.Popen(
+            cmd, stdout=self.out, stderr=subprocess.STDOUT, env=env, start_new_session=True
+        )
 
     def stop(self, timeout=15.0):
         if self.p.poll() is None:
@@ -58,9 +61,19 @@ class Proc:
         return self.p.returncode
 
 
-def run_mode(mode: str, scenario: Path, out: Path, body_mass: float, mu_k: float,
-             timeout: float = 180.0, record_args=(), plant_args=(), name=None) -> dict:
+def run_mode(
+    mode: str,
+    scenario: Path,
+    out: Path,
+    body_mass: float,
+    mu_k: float,
+    timeout: float = 180.0,
+    record_args=(),
+    plant_args=(),
+    name=None,
+) -> dict:
     import domain_coordinator
+
     d = out / (name or mode)
     if d.exists():
         shutil.rmtree(d)
@@ -71,29 +84,72 @@ def run_mode(mode: str, scenario: Path, out: Path, body_mass: float, mu_k: float
         env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         sim = ["--ros-args", "-p", "use_sim_time:=true"]
         procs = [
-            Proc("bag_record", [_exe("slipsole_bags", "bag_record"), "-o", str(d / "bag"),
-                                "--all", *record_args], env, logs),
-            Proc("slip_detector", [_exe("slipsole_detector", "slip_detector"), *sim,
-                                   "-p", f"body_mass:={body_mass}"], env, logs),
-            Proc("valve_controller", [_exe("slipsole_valves", "valve_controller"), *sim,
-                                      "-p", f"body_mass:={body_mass}",
-                                      "-p", f"armed_on_start:={'true' if mode == 'armed' else 'false'}"],
-                 env, logs),
-            Proc("impulse_monitor", [_exe("slipsole_detector", "impulse_monitor"), *sim,
-                                     "-p", f"mass:={body_mass}", "-p", f"mu:={mu_k}"], env, logs),
+            Proc(
+                "bag_record",
+                [_exe("slipsole_bags", "bag_record"), "-o", str(d / "bag"), "--all", *record_args],
+                env,
+                logs,
+            ),
+            Proc(
+                "slip_detector",
+                [_exe("slipsole_detector", "slip_detector"), *sim, "-p", f"body_mass:={body_mass}"],
+                env,
+                logs,
+            ),
+            Proc(
+                "valve_controller",
+                [
+                    _exe("slipsole_valves", "valve_controller"),
+                    *sim,
+                    "-p",
+                    f"body_mass:={body_mass}",
+                    "-p",
+                    f"armed_on_start:={'true' if mode == 'armed' else 'false'}",
+                ],
+                env,
+                logs,
+            ),
+            Proc(
+                "impulse_monitor",
+                [
+                    _exe("slipsole_detector", "impulse_monitor"),
+                    *sim,
+                    "-p",
+                    f"mass:={body_mass}",
+                    "-p",
+                    f"mu:={mu_k}",
+                ],
+                env,
+                logs,
+            ),
         ]
-        plant = Proc("sole_plant", [
-            _exe("slipsole_sim", "sole_plant"), "--ros-args",
-            "-p", f"scenario:={scenario}", "-p", "scenario_valves:=false",
-            "-p", "exit_when_done:=true", "-p", "lockstep:=true",
-            "-p", "real_time_factor:=1.0",
-            # every stream the recorder must catch from the first sample on
-            "-p", "wait_for_subscribers:=[imu>=2, wall_strain>=2, ground_wrench>=2, truth, "
-                  "valve_state>=2, bladder_0/pressure, bladder_3/pressure, slip_state>=2, "
-                  "valve_command>=2]",
-            "-p", "wait_for_publishers:=[slip_state, valve_controller/state, valve_command]",
-            *plant_args,
-        ], env, logs)
+        plant = Proc(
+            "sole_plant",
+            [
+                _exe("slipsole_sim", "sole_plant"),
+                "--ros-args",
+                "-p",
+                f"scenario:={scenario}",
+                "-p",
+                "scenario_valves:=false",
+                "-p",
+                "exit_when_done:=true",
+                "-p",
+                "lockstep:=true",
+                "-p",
+                "real_time_factor:=1.0",
+                # every stream the recorder must catch from the first sample on
+                "-p",
+                "wait_for_subscribers:=[imu>=2, wall_strain>=2, ground_wrench>=2, truth, "
+                "valve_state>=2, bladder_0/pressure, bladder_3/pressure, slip_state>=2, "
+                "valve_command>=2]",
+                "-p",
+                "wait_for_publishers:=[slip_state, valve_controller/state, valve_command]",
+                *plant_args,
+            ],
+            env,
+            logs,
+        )
         t0 = time.monotonic()
         try:
             plant.p.wait(timeout)
@@ -130,6 +186,7 @@ def read_bag(bag: str) -> dict:
     msgdir = Path(package_share("..", "..", "slipsole_msgs", "msg"))
     try:
         from ament_index_python.packages import get_package_share_directory
+
         msgdir = Path(get_package_share_directory("slipsole_msgs")) / "msg"
     except Exception:  # noqa: BLE001
         pass
@@ -137,12 +194,18 @@ def read_bag(bag: str) -> dict:
     for f in sorted(msgdir.glob("*.msg")):
         types.update(get_types_from_msg(f.read_text(), f"slipsole_msgs/msg/{f.stem}"))
     store.register(types)
-    want = {"truth", "slip_state", "valve_command", "valve_state", "ground_wrench",
-            "friction_impulse"}
+    want = {
+        "truth",
+        "slip_state",
+        "valve_command",
+        "valve_state",
+        "ground_wrench",
+        "friction_impulse",
+    }
     out = {k: [] for k in want}
     with AnyReader([Path(bag)], default_typestore=store) as r:
         conns = [c for c in r.connections if c.topic.lstrip("/") in want]
-        for c, ts, raw in r.messages(connections=conns):
+        for c, _ts, raw in r.messages(connections=conns):
             out[c.topic.lstrip("/")].append(r.deserialize(raw, c.msgtype))
     return out
 
@@ -157,16 +220,19 @@ def analyse(bag: str, sc, onset: float | None = None) -> dict:
     the disarmed run's onset: the valves' impact can bounce the sole off the floor and
     split the armed run's own truth segments)."""
     from slipsole_detector import impulse as imp
-
     from slipsole_sim import gait
+
     m = read_bag(bag)
     tr = sorted(m["truth"], key=lambda x: _t(x.header.stamp))
     t = np.array([_t(x.header.stamp) for x in tr])
-    cols = {"t": t, "vx2": np.array([x.m2_velocity[0] for x in tr]),
-            "x2": np.array([x.m2_position[0] for x in tr]),
-            "normal_ground": np.array([x.normal_force_ground for x in tr]),
-            "friction_ground": np.array([x.friction_force_ground for x in tr]),
-            "locked_ground": np.array([1.0 if x.stuck_ground else 0.0 for x in tr])}
+    cols = {
+        "t": t,
+        "vx2": np.array([x.m2_velocity[0] for x in tr]),
+        "x2": np.array([x.m2_position[0] for x in tr]),
+        "normal_ground": np.array([x.normal_force_ground for x in tr]),
+        "friction_ground": np.array([x.friction_force_ground for x in tr]),
+        "locked_ground": np.array([1.0 if x.stuck_ground else 0.0 for x in tr]),
+    }
     truth = gait.annotate_truth(_TruthResult(cols, sc.setup), sc.setup)
     if onset is None:
         onset = truth["onset_time"]
@@ -217,8 +283,10 @@ def analyse(bag: str, sc, onset: float | None = None) -> dict:
 
 def figure(out: Path, bags: dict, sc):
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     for mode, style in (("disarmed", "--"), ("armed", "-")):
         m = read_bag(bags[mode])
@@ -233,14 +301,72 @@ def figure(out: Path, bags: dict, sc):
         if opens:
             ax[0].axvline(min(opens), color="r", lw=0.8, label="valve command (armed)")
     ax[0].axhline(0.5, color="k", lw=0.6, ls="-.", label="0.5 m/s: dangerous")
-    ax[0].set(ylabel="sole speed over the floor [m/s]",
-              title="heel-strike slip on a contaminated floor: controller armed vs disarmed")
+    ax[0].set(
+        ylabel="sole speed over the floor [m/s]",
+        title=f"heel-strike slip on {floor_name(sc.setup.params)}: controller armed vs disarmed",
+    )
     ax[0].legend(fontsize=8)
     ax[1].set(xlabel="time from heel strike [s]", ylabel="ground normal force [N]")
     ax[1].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "slip.png", dpi=110)
     plt.close(fig)
+
+
+def floor_name(p) -> str:
+    """The floor in a figure title: 'vegetable_oil on vinyl (treaded heel)' or 'a dry floor'."""
+    fl = p.floor
+    return f"{fl.contaminant} on {fl.surface} ({fl.footwear} heel)" if fl.wet else "a dry floor"
+
+
+def floor_report(p) -> dict:
+    """The floor under the demo sole: the physical floor (``sole.floor``: contaminant, surface,
+    footwear, the wetted asperities' COFs; docs/friction.md) or, dry, ground_friction's COFs."""
+    from slipsole_sim.floors import CONTAMINANTS
+
+    fl = p.floor
+    if fl.wet:
+        c = CONTAMINANTS[fl.contaminant]
+        return {
+            "friction": "contaminant film (docs/friction.md)",
+            "contaminant": fl.contaminant,
+            "surface": fl.surface,
+            "footwear": fl.footwear,
+            "viscosity_pa_s": c.viscosity,
+            "mu_s": c.mu_s_boundary,
+            "mu_k": c.mu_k_boundary,
+        }
+    gf = p.ground_friction
+    return {
+        "friction": f"{gf.law} (ground_friction)",
+        "contaminant": "dry",
+        "mu_s": gf.mu_s,
+        "mu_k": gf.mu_k,
+    }
+
+
+def verdict(report: dict) -> dict:
+    """Whether the armed sole helped on this floor: its slide more than HELP_MARGIN_M shorter
+    than the disarmed one (the same slip, measured from the same onset)."""
+    from slipsole_tools.film_answer import HELP_MARGIN_M
+
+    a, d = report["armed"], report["disarmed"]
+    da, dd = a["slip_distance_m"], d["slip_distance_m"]
+    helped = bool(da < dd - HELP_MARGIN_M)
+    f = report["floor"]
+    where = (
+        f"{f['contaminant']} on {f['surface']}, {f['footwear']} heel"
+        if "surface" in f
+        else f"{f['friction']}, mu_k {f['mu_k']:g}"
+    )
+    text = (
+        f"On this floor ({where}) the armed sole {'shortened' if helped else 'did NOT shorten'} "
+        f"the slip: armed {da * 100:.1f} cm / {a['peak_slip_velocity_mps']:.2f} m/s, disarmed "
+        f"{dd * 100:.1f} cm / {d['peak_slip_velocity_mps']:.2f} m/s ({(da - dd) * 100:+.1f} cm)"
+    )
+    if a["dangerous"]:
+        text += "; armed, it is still a dangerous slip"
+    return {"helped": helped, "distance_change_m": da - dd, "margin_m": HELP_MARGIN_M, "text": text}
 
 
 def main(argv=None):
@@ -252,18 +378,27 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     sc = load_scenario(a.scenario)
     body = float(sc.setup.meta["body_mass"])
-    mu_k = float(sc.setup.params.ground_friction.mu_k)
+    floor = floor_report(sc.setup.params)
+    mu_k = float(floor["mu_k"])  # the impulse monitor's floor COF
     v = sc.setup.params.valves
-    report = {"scenario": sc.name, "scenario_file": str(a.scenario),
-              "valve_flow": {"flow_multiplier": v.flow_multiplier, "lohms_per_valve": v.lohms,
-                             "note": f"{v.flow_multiplier:g}x the thesis prototype's flow "
-                                     "(its 400 ms deflation is too slow to help, Fig. 3.19)"},
-              "floor": {"mu_s": sc.setup.params.ground_friction.mu_s, "mu_k": mu_k},
-              "body_mass_kg": body}
+    report = {
+        "scenario": sc.name,
+        "scenario_file": str(a.scenario),
+        "valve_flow": {
+            "flow_multiplier": v.flow_multiplier,
+            "lohms_per_valve": v.lohms,
+            "note": f"{v.flow_multiplier:g}x the thesis prototype's flow "
+            "(its 400 ms deflation is too slow to help, Fig. 3.19)",
+        },
+        "floor": floor,
+        "body_mass_kg": body,
+    }
     bags, walls = {}, {}
     for mode in MODES:
-        log(f"[{mode}] starting sole_plant, slip_detector, valve_controller, impulse_monitor, "
-            f"bag_record ...")
+        log(
+            f"[{mode}] starting sole_plant, slip_detector, valve_controller, impulse_monitor, "
+            f"bag_record ..."
+        )
         run = run_mode(mode, Path(a.scenario), out, body, mu_k)
         bags[mode], walls[mode] = run["bag"], run["wall_seconds"]
         log(f"[{mode}] done in {run['wall_seconds']:.1f} s")
@@ -271,17 +406,20 @@ def main(argv=None):
     report["armed"] = analyse(bags["armed"], sc, onset=report["disarmed"]["slip_onset_s"])
     for mode in MODES:
         report[mode]["wall_seconds"] = walls[mode]
+    report["verdict"] = verdict(report)
     (out / "report.json").write_text(json.dumps(jsonable(report), indent=2))
     figure(out, bags, sc)
-    rows = [("detection latency [ms]", "detection_latency_s", 1e3),
-            ("actuation after onset [ms]", "actuation_after_onset_s", 1e3),
-            ("actuated", "actuated", None),
-            ("peak slip velocity [m/s]", "peak_slip_velocity_mps", 1),
-            ("slip distance [cm]", "slip_distance_m", 100),
-            ("stopping time [ms]", "stopping_time_s", 1e3),
-            ("net velocity change [m/s]", "net_velocity_change_mps", 1),
-            ("peak COF", "peak_cof", 1),
-            ("dangerous", "dangerous", None)]
+    rows = [
+        ("detection latency [ms]", "detection_latency_s", 1e3),
+        ("actuation after onset [ms]", "actuation_after_onset_s", 1e3),
+        ("actuated", "actuated", None),
+        ("peak slip velocity [m/s]", "peak_slip_velocity_mps", 1),
+        ("slip distance [cm]", "slip_distance_m", 100),
+        ("stopping time [ms]", "stopping_time_s", 1e3),
+        ("net velocity change [m/s]", "net_velocity_change_mps", 1),
+        ("peak COF", "peak_cof", 1),
+        ("dangerous", "dangerous", None),
+    ]
 
     def fmt(x, k):
         if x is None or (isinstance(x, float) and not math.isfinite(x)):
@@ -289,12 +427,16 @@ def main(argv=None):
         if k is None:
             return "yes" if x else "no"
         return f"{x * k:.3g}"
+
     print()
     print(f"SlipSole demo: {sc.name}; valves {report['valve_flow']['note']}")
     print(f"{'':28s} {'armed':>10s} {'disarmed':>10s}")
     for label, key, k in rows:
-        print(f"{label:28s} {fmt(report['armed'].get(key), k):>10s} "
-              f"{fmt(report['disarmed'].get(key), k):>10s}")
+        print(
+            f"{label:28s} {fmt(report['armed'].get(key), k):>10s} "
+            f"{fmt(report['disarmed'].get(key), k):>10s}"
+        )
+    print(f"\n{report['verdict']['text']}")
     print(f"\nwrote {out / 'report.json'}, {out / 'slip.png'}, bags in {out}/armed|disarmed/bag")
     return 0
 

@@ -48,6 +48,7 @@ CONTAMINANTS = ("water", "soapy_water", "glycerol_90", "vegetable_oil", "motor_o
 FOOTWEAR = ("treaded", "worn")
 SURFACE = "vinyl"
 FLOWS = (1.0, 5.0, 10.0, 20.0)  # x the thesis prototype's valve flow (Fig. 3.19)
+HELP_MARGIN_M = 0.005  # "helped": the armed slide more than 5 mm shorter than the disarmed one
 COULOMB = "coulomb_demo"  # the demo's former floor: drawn mu_s/mu_k, no film
 
 
@@ -176,7 +177,7 @@ def floor_cell(contaminant: str, footwear: str, flows=FLOWS, surface: str = SURF
         a["closed_loop_runs"] = iters
         d = row["disarmed"]["slip_distance_m"]
         a["distance_change_m"] = a["slip_distance_m"] - d
-        a["helped"] = bool(a["slip_distance_m"] < d - 0.005)  # > 5 mm shorter
+        a["helped"] = bool(a["slip_distance_m"] < d - HELP_MARGIN_M)
         row["armed"][f"{flow:g}x"] = a
     return row
 

@@ -63,6 +63,7 @@ def plant_histories(flows=FLOWS, command_time=VALVE_COMMAND_TIME) -> dict:
     sc = load_scenario(package_share("scenarios", "demo_heel_slip.yaml"))
     base = copy.deepcopy(sc.setup)
     base.params.ground_friction.impact_cof_rise = 0.0
+    base.params.floor.contaminant = "dry"  # the harness brings the film: the plant's Coulomb
     base.params.integrator.record_interval = base.params.integrator.dt
     runs = {}
     cases = [("disarmed", None)] + [(f"armed_{f:g}x", f) for f in flows]
