@@ -331,9 +331,9 @@ class Friction:
         0.0,
         lo=0.0,
         hi=5.0,
-        desc="impact COF rise (Fig. "
-        "4.15-4.16, named extension; off at 0): the largest COF "
-        "added to mu_s, mu_k",
+        desc="impact COF rise (named extension, off at 0; Fig. 4.15-4.16 show a COF change "
+        "on a dry rig but print no size, so no value is measured: a lab calibrates it, "
+        "docs/plant.md): the largest COF added to mu_s, mu_k",
     )
     impact_cof_ref: float = param(
         1000.0, unit="N", lo=0.0, hi=1e6, desc="normal force above which the COF rises"
