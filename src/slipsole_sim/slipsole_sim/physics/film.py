@@ -93,7 +93,8 @@ def rectangle_squeeze_factor(length, width):
     return 1.0 - 192.0 * a / (math.pi**5 * b) * s
 
 
-SQUARE_SQUEEZE_FACTOR = rectangle_squeeze_factor(1.0, 1.0)  # f(1) = 0.4217, a square plate
+# f(1) = 0.4217, a square plate (the plain-Python series: no compilation at import)
+SQUARE_SQUEEZE_FACTOR = rectangle_squeeze_factor.py_func(1.0, 1.0)
 
 
 @njit(cache=True)
