@@ -67,3 +67,34 @@ def test_one_floor_cell():
     assert a["slip_distance_m"] > 0.10 and a["peak_speed_mps"] > 0.5
     rep = {"valve_flows": ["10x"], "rows": [row]}
     assert "glycerol_90 worn" in FA.table(rep)
+
+
+def test_demo_reports_its_physical_floor_and_the_verdict():
+    from slipsole_tools import demo
+
+    sc = load_scenario(package_share("scenarios", "demo_heel_slip.yaml"))
+    p = sc.setup.params
+    assert p.ground_friction.impact_cof_rise == 0.0  # no invented rise in the shipped demo
+    f = demo.floor_report(p)
+    assert (f["contaminant"], f["surface"], f["footwear"]) == ("vegetable_oil", "vinyl", "treaded")
+    assert (f["mu_s"], f["mu_k"]) == (0.10, 0.08)  # the wetted asperities' COFs (floors.py)
+
+    def run(dist, speed, dangerous):
+        return {"slip_distance_m": dist, "peak_slip_velocity_mps": speed, "dangerous": dangerous}
+
+    worse = demo.verdict(
+        {"floor": f, "armed": run(0.174, 0.615, True), "disarmed": run(0.165, 0.571, True)}
+    )
+    assert not worse["helped"] and "did NOT shorten" in worse["text"]
+    assert "+0.9 cm" in worse["text"] and "still a dangerous slip" in worse["text"]
+    better = demo.verdict(
+        {"floor": f, "armed": run(0.05, 0.3, False), "disarmed": run(0.165, 0.571, True)}
+    )
+    assert better["helped"] and "shortened" in better["text"] and "dangerous" not in better["text"]
+    # within the margin it is no help
+    same = demo.verdict(
+        {"floor": f, "armed": run(0.162, 0.56, True), "disarmed": run(0.165, 0.571, True)}
+    )
+    assert not same["helped"]
+    dry = demo.floor_report(FA.floor_setup(FA.COULOMB).setup.params)
+    assert dry["contaminant"] == "dry" and dry["mu_k"] == pytest.approx(0.069, abs=1e-3)
