@@ -10,6 +10,7 @@ constant bias, quantization, sample-instant jitter and the sensor's low-pass fil
 recording clock that does not start at zero. The result is a ``MeasuredRun`` whose scenario
 document is the *un*-modified set-up (what the lab believes it ran): the effect is hidden.
 """
+
 from __future__ import annotations
 
 import copy
@@ -19,21 +20,32 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import butter, sosfilt
 
-from .effects import CATALOGUE
-from .measured import Channel, MeasuredRun
 from slipsole_sim.params import ParameterError, load_yaml
 from slipsole_sim.plant import Plant
 from slipsole_sim.scenarios import scenario_from_dict
 from slipsole_sim.sensors import SENSOR_NAMES, sample_all, sensor_suite_from_dict
 
+from .effects import CATALOGUE
+from .measured import Channel, MeasuredRun
+
 # realistic constant offsets left after taring (std of the random bias, sensor units)
-BIAS_STD = {"force_plate": 0.5, "load_cell": 0.5, "wrench": [0.3, 0.3, 0.3, 0.003, 0.003, 0.003],
-            "pressure": 100.0, "imu_accel": 0.03, "imu_gyro": 0.003, "strain": 5e-6,
-            "imu_orientation": 0.005}
+BIAS_STD = {
+    "force_plate": 0.5,
+    "load_cell": 0.5,
+    "wrench": [0.3, 0.3, 0.3, 0.003, 0.003, 0.003],
+    "pressure": 100.0,
+    "imu_accel": 0.03,
+    "imu_gyro": 0.003,
+    "strain": 5e-6,
+    "imu_orientation": 0.005,
+}
 # ADC steps where the sensor spec has none: a 16-bit plate amplifier over +-1.6 kN, a 2 kN
 # load cell on a 16-bit ADC, the ATI cell's 1/16 N force resolution
-QUANT = {"force_plate": 0.05, "load_cell": 0.06,
-         "wrench": [0.0625, 0.0625, 0.0625, 1 / 376.0, 1 / 376.0, 1 / 376.0]}
+QUANT = {
+    "force_plate": 0.05,
+    "load_cell": 0.06,
+    "wrench": [0.0625, 0.0625, 0.0625, 1 / 376.0, 1 / 376.0, 1 / 376.0],
+}
 # which sensors a rig records (the rest of the default suite is the sole's own electronics)
 RIG_SENSORS = {
     "compression": ("force_plate",),
@@ -51,11 +63,15 @@ OUTSIDE_CATALOGUE = {
     # the dropped load is 15 % heavier than the scenario says, the lab weighed it wrong
     "heavier_drop_mass": lambda p: setattr(p.masses, "m1", p.masses.m1 * 1.15),
     # a stiffer foot-mold contact (harder rubber than the scenario's Hertz estimate)
-    "stiffer_contact": lambda p: setattr(p.inner_contact, "stiffness", p.inner_contact.stiffness * 4),
+    "stiffer_contact": lambda p: setattr(
+        p.inner_contact, "stiffness", p.inner_contact.stiffness * 4
+    ),
     # the valves open 30 % wider than rated (a larger Lohm flow): faster deflation
     "faster_valves": lambda p: setattr(p.valves, "lohms", p.valves.lohms * 0.6),
     # the bladders are softer than the scenario's 2000 N/m
-    "softer_bladder": lambda p: setattr(p.walls, "linear_stiffness", p.walls.linear_stiffness * 0.5),
+    "softer_bladder": lambda p: setattr(
+        p.walls, "linear_stiffness", p.walls.linear_stiffness * 0.5
+    ),
 }
 
 
@@ -88,10 +104,17 @@ def _doc(scenario) -> dict:
     return load_yaml(scenario)
 
 
-def generate_run(scenario, effects: dict | None = None, seed: int = 0,
-                 noise: NoiseModel | None = None, dt_factor: float = GENERATOR_DT_FACTOR,
-                 record_interval: float = 2e-4 / 1.5, sensors=None, outside: str | None = None,
-                 duration: float | None = None):
+def generate_run(
+    scenario,
+    effects: dict | None = None,
+    seed: int = 0,
+    noise: NoiseModel | None = None,
+    dt_factor: float = GENERATOR_DT_FACTOR,
+    record_interval: float = 2e-4 / 1.5,
+    sensors=None,
+    outside: str | None = None,
+    duration: float | None = None,
+):
     """Simulate ``scenario`` (path or document) with hidden effects; return (run, truth).
 
     ``effects``: {name: {parameter: value}} of catalogue effects; ``sensor_delay`` takes
@@ -115,8 +138,9 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
     delays = {}
     for name, vals in effects.items():
         if name not in CATALOGUE:
-            raise ParameterError(f"effects.{name}", f"not a catalogue effect; known: "
-                                                    f"{', '.join(CATALOGUE)}")
+            raise ParameterError(
+                f"effects.{name}", f"not a catalogue effect; known: {', '.join(CATALOGUE)}"
+            )
         if name == "sensor_delay":
             delays[vals["sensor"]] = float(vals["delay"])
             continue
@@ -136,8 +160,11 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
         s.delay = s.delay + delays.get(name, 0.0)
     lab = sensor_suite_from_dict(spec_doc, "scenario.sensors")
     streams = sample_all(truth, clean, setup.params, seed=seed, pitch=setup.meta.get("pitch"))
-    tz = noise.clock_zero if noise.clock_zero is not None else \
-        float(1.7e9 + rng.integers(0, 10**6) + 0.123)
+    tz = (
+        noise.clock_zero
+        if noise.clock_zero is not None
+        else float(1.7e9 + rng.integers(0, 10**6) + 0.123)
+    )
     channels = {}
     for name, st in streams.items():
         spec = getattr(lab, name)
@@ -158,12 +185,16 @@ def generate_run(scenario, effects: dict | None = None, seed: int = 0,
             channels[f"{name}.{fld}"] = Channel(name, fld, st.units[j], t.copy(), v)
     cmds = [(float(t), int(mk), bool(o)) for t, mk, o in setup.valve_events]
     if truth.fired_at is not None:
+        # only the scenario's trigger fires the plant, so a firing set-up has one
+        assert setup.trigger is not None
         cmds.append((float(truth.fired_at), int(setup.trigger[2]), True))
     cmds.sort()
     out_doc = copy.deepcopy(doc)
-    out_doc["measurement"] = {"time_zero": tz,
-                              "description": "generated by slipsole_calibration.runs_generator"}
-    if noise.jitter_std > 0:   # the DAQ's sample-clock jitter, as its datasheet states it
+    out_doc["measurement"] = {
+        "time_zero": tz,
+        "description": "generated by slipsole_calibration.runs_generator",
+    }
+    if noise.jitter_std > 0:  # the DAQ's sample-clock jitter, as its datasheet states it
         out_doc["measurement"]["timing_jitter"] = float(noise.jitter_std)
     run = MeasuredRun(out_doc, channels, cmds, "<generated>", "generated", 0.0, [])
     run.time_zero = tz
@@ -176,7 +207,7 @@ def _noise(rng, n: int, cutoff_hz: float, rate: float) -> np.ndarray:
         return rng.normal(0.0, 1.0, n)
     sos = butter(2, cutoff_hz, btype="low", fs=rate, output="sos")
     gain = math.sqrt(float(np.sum(sosfilt(sos, np.r_[1.0, np.zeros(4095)]) ** 2)))
-    warm = 512   # the filter's start-up transient is dropped
+    warm = 512  # the filter's start-up transient is dropped
     return sosfilt(sos, rng.normal(0.0, 1.0, n + warm))[warm:] / gain
 
 
@@ -197,13 +228,12 @@ def generated_noise(run, noise: NoiseModel | None = None) -> dict:
     The truth a benchmark judges the estimated noise floor and the held-out residual against
     (sqrt(std^2 + step^2 / 12)); the calibration itself never sees it."""
     noise = noise or NoiseModel()
-    lab = sensor_suite_from_dict(copy.deepcopy(run.scenario().sensors),
-                                 "scenario.sensors")
+    lab = sensor_suite_from_dict(copy.deepcopy(run.scenario().sensors), "scenario.sensors")
     out = {}
-    by_sensor = {}
+    by_sensor: dict[str, list[str]] = {}
     for k, c in run.channels.items():
         by_sensor.setdefault(c.sensor, []).append(k)
-    for name, chans in by_sensor.items():   # in the stream's field order, as generated
+    for name, chans in by_sensor.items():  # in the stream's field order, as generated
         nstd, q = _noise_and_steps(getattr(lab, name), name, len(chans), noise)
         for j, k in enumerate(chans):
             out[k] = float(math.sqrt(nstd[j] ** 2 + q[j] ** 2 / 12.0))
@@ -217,5 +247,5 @@ def effect_gap(scenario, effects: dict, sensors=None, duration=None) -> dict:
     out = {}
     for k, c in with_e.channels.items():
         d = c.values - without.channels[k].values
-        out[k] = float(math.sqrt(np.mean(d ** 2))) if len(d) else 0.0
+        out[k] = float(math.sqrt(np.mean(d**2))) if len(d) else 0.0
     return out
