@@ -86,8 +86,9 @@ def lugre_friction_force(N, v, z, zdot, sigma0, sigma1, sigma2):
 def impact_cof_rise(N, rise, n_ref, n_scale):
     """COF rise under impact (thesis Fig. 4.15-4.16): rise (1 - exp(-max(0, N - N_ref) / N_c)).
 
-    The thesis measured the COF increasing during large impacts but prints no numbers; this
-    is the named model extension (added to both mu_s and mu_k), zero when ``rise`` is 0.
+    The thesis' dry rig (Fig. 4.15-4.16) shows the COF changing during large impacts but
+    prints no numbers, so no size is measured; this is the named model extension (added to
+    both mu_s and mu_k), zero when ``rise`` is 0 (the default; docs/plant.md).
     """
     if rise <= 0.0 or N <= n_ref:
         return 0.0
