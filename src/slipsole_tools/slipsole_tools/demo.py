@@ -292,7 +292,7 @@ def figure(out: Path, bags: dict, sc):
     ax[0].axhline(0.5, color="k", lw=0.6, ls="-.", label="0.5 m/s: dangerous")
     ax[0].set(
         ylabel="sole speed over the floor [m/s]",
-        title="heel-strike slip on a contaminated floor: controller armed vs disarmed",
+        title=f"heel-strike slip on {floor_name(sc.setup.params)}: controller armed vs disarmed",
     )
     ax[0].legend(fontsize=8)
     ax[1].set(xlabel="time from heel strike [s]", ylabel="ground normal force [N]")
@@ -300,6 +300,62 @@ def figure(out: Path, bags: dict, sc):
     fig.tight_layout()
     fig.savefig(out / "slip.png", dpi=110)
     plt.close(fig)
+
+
+def floor_name(p) -> str:
+    """The floor in a figure title: 'vegetable_oil on vinyl (treaded heel)' or 'a dry floor'."""
+    fl = p.floor
+    return f"{fl.contaminant} on {fl.surface} ({fl.footwear} heel)" if fl.wet else "a dry floor"
+
+
+def floor_report(p) -> dict:
+    """The floor under the demo sole: the physical floor (``sole.floor``: contaminant, surface,
+    footwear, the wetted asperities' COFs; docs/friction.md) or, dry, ground_friction's COFs."""
+    from slipsole_sim.floors import CONTAMINANTS
+
+    fl = p.floor
+    if fl.wet:
+        c = CONTAMINANTS[fl.contaminant]
+        return {
+            "friction": "contaminant film (docs/friction.md)",
+            "contaminant": fl.contaminant,
+            "surface": fl.surface,
+            "footwear": fl.footwear,
+            "viscosity_pa_s": c.viscosity,
+            "mu_s": c.mu_s_boundary,
+            "mu_k": c.mu_k_boundary,
+        }
+    gf = p.ground_friction
+    return {
+        "friction": f"{gf.law} (ground_friction)",
+        "contaminant": "dry",
+        "mu_s": gf.mu_s,
+        "mu_k": gf.mu_k,
+    }
+
+
+def verdict(report: dict) -> dict:
+    """Whether the armed sole helped on this floor: its slide more than HELP_MARGIN_M shorter
+    than the disarmed one (the same slip, measured from the same onset)."""
+    from slipsole_tools.film_answer import HELP_MARGIN_M
+
+    a, d = report["armed"], report["disarmed"]
+    da, dd = a["slip_distance_m"], d["slip_distance_m"]
+    helped = bool(da < dd - HELP_MARGIN_M)
+    f = report["floor"]
+    where = (
+        f"{f['contaminant']} on {f['surface']}, {f['footwear']} heel"
+        if "surface" in f
+        else f"{f['friction']}, mu_k {f['mu_k']:g}"
+    )
+    text = (
+        f"On this floor ({where}) the armed sole {'shortened' if helped else 'did NOT shorten'} "
+        f"the slip: armed {da * 100:.1f} cm / {a['peak_slip_velocity_mps']:.2f} m/s, disarmed "
+        f"{dd * 100:.1f} cm / {d['peak_slip_velocity_mps']:.2f} m/s ({(da - dd) * 100:+.1f} cm)"
+    )
+    if a["dangerous"]:
+        text += "; armed, it is still a dangerous slip"
+    return {"helped": helped, "distance_change_m": da - dd, "margin_m": HELP_MARGIN_M, "text": text}
 
 
 def main(argv=None):
@@ -311,7 +367,8 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     sc = load_scenario(a.scenario)
     body = float(sc.setup.meta["body_mass"])
-    mu_k = float(sc.setup.params.ground_friction.mu_k)
+    floor = floor_report(sc.setup.params)
+    mu_k = float(floor["mu_k"])  # the impulse monitor's floor COF
     v = sc.setup.params.valves
     report = {
         "scenario": sc.name,
@@ -322,7 +379,7 @@ def main(argv=None):
             "note": f"{v.flow_multiplier:g}x the thesis prototype's flow "
             "(its 400 ms deflation is too slow to help, Fig. 3.19)",
         },
-        "floor": {"mu_s": sc.setup.params.ground_friction.mu_s, "mu_k": mu_k},
+        "floor": floor,
         "body_mass_kg": body,
     }
     bags, walls = {}, {}
@@ -338,6 +395,7 @@ def main(argv=None):
     report["armed"] = analyse(bags["armed"], sc, onset=report["disarmed"]["slip_onset_s"])
     for mode in MODES:
         report[mode]["wall_seconds"] = walls[mode]
+    report["verdict"] = verdict(report)
     (out / "report.json").write_text(json.dumps(jsonable(report), indent=2))
     figure(out, bags, sc)
     rows = [
@@ -367,6 +425,7 @@ def main(argv=None):
             f"{label:28s} {fmt(report['armed'].get(key), k):>10s} "
             f"{fmt(report['disarmed'].get(key), k):>10s}"
         )
+    print(f"\n{report['verdict']['text']}")
     print(f"\nwrote {out / 'report.json'}, {out / 'slip.png'}, bags in {out}/armed|disarmed/bag")
     return 0
 
