@@ -6,18 +6,23 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from slipsole_sim import gait
 from slipsole_sim.plant import simulate
-from slipsole_sim.scenarios import load_scenario, package_share
+from slipsole_sim.scenarios import load_scenario, package_share, scenario_from_dict
 from slipsole_tools import film_answer as FA
 
 
 def test_closed_loop_reproduces_the_live_graphs_former_demo():
     # README "The main job", measured with `make demo` (the live graph, lockstep) on the
     # scenario with the illustrative impact_cof_rise 0.1: armed 10.3 cm / 0.435 m/s,
-    # disarmed 19.1 cm / 0.642 m/s
-    sc = load_scenario(package_share("scenarios", "demo_heel_slip.yaml"))
+    # disarmed 19.1 cm / 0.642 m/s; measured before the foot rolled (issue 9), so on the flat
+    # foot's IMU
+    path = package_share("scenarios", "demo_heel_slip.yaml")
+    doc = yaml.safe_load(path.read_text())
+    doc["scenario"]["gait"]["foot"] = {"rolling": False}
+    sc = scenario_from_dict(doc, str(path), path.parent)
     sc.setup.params.ground_friction.impact_cof_rise = 0.1
     sc.setup.params.ground_friction.impact_cof_ref = 1000.0
     sc.setup.params.ground_friction.impact_cof_scale = 500.0

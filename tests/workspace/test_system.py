@@ -83,22 +83,9 @@ def _demo_scenario(tmp_path, rolling):
     return path
 
 
-# issue 9: on the rolling foot (the default) the current detector declares the slip in the
-# heel-strike impact, 8 ms before the true onset (measured), so its latency from onset is
-# negative; the flat foot is the check as it was, the rolling foot the redesign's bar
-# (strict: XPASS, and this mark must go, once the detector passes it).
-@pytest.mark.parametrize(
-    "rolling",
-    [
-        False,
-        pytest.param(
-            True,
-            marks=pytest.mark.xfail(
-                strict=True, reason="issue 9: the current detector fires at the impact"
-            ),
-        ),
-    ],
-)
+# both feet: the flat-foot IMU (the check as it was) and the rolling foot (the default; on the
+# demo's physical floor the detector declares this slip after its onset on both)
+@pytest.mark.parametrize("rolling", [False, True])
 def test_slip_armed_is_detected_actuated_and_matches_the_closed_loop_answer(
     tmp_path, ros_domain, rolling
 ):

@@ -78,7 +78,8 @@ def controller_commands(sc, setup, r, latency: float) -> list:
     open, reason), ``apply`` = stamp + ``latency``."""
     body = float(setup.meta["body_mass"])
     suite = sensor_suite_from_dict(sc.sensors, "scenario.sensors")
-    inp = detector_inputs(r, setup, suite=suite, seed=sc.seed)
+    # the sensors exactly as the sole_plant node streams them: its suite, no IMU error model
+    inp = detector_inputs(r, setup, suite=suite, seed=sc.seed, errors=None)
     est = run_batch(SlipDetector(DetectorConfig(body_mass=body)), **inp)
     ctl = ValveController(ControllerConfig(body_mass=body, armed_on_start=True))
     cmds = []
