@@ -31,6 +31,7 @@ setup(
             "detector_eval = slipsole_tools.detector_eval:main",
             "import_imu = slipsole_tools.imu_import:main",
             "real_gait_eval = slipsole_tools.real_gait_eval:main",
+            "campaign = slipsole_tools.campaign:main",
         ],
     },
 )
