@@ -53,6 +53,7 @@ and the plate report the force of the ground on the sole (ground reaction force)
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -488,6 +489,17 @@ def last_sample_index(t1: float, rate: float) -> int:
 
 
 # ---------------------------------------------------------------------------- the bank
+@functools.lru_cache(maxsize=64)
+def _butter_lowpass(order: int, cutoff_hz: float, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Butterworth low-pass sections and their unit steady state, designed once per
+    (order, cutoff, rate): the design costs more than filtering a whole stance. Shared
+    between sensors: never written to (the filter state lives in ``_Sensor.zi``)."""
+    sos = np.ascontiguousarray(
+        signal.butter(order, cutoff_hz, btype="low", fs=rate, output="sos"), dtype=float
+    )
+    return sos, signal.sosfilt_zi(sos)
+
+
 class _Sensor:
     """Per-sensor state: channel map from truth, filter state, noise stream, ADC."""
 
@@ -510,14 +522,11 @@ class _Sensor:
         self.qmask = self.quant > 0
         self.has_quant = bool(np.any(self.qmask))
         self.qsafe = np.where(self.qmask, self.quant, 1.0)
+        self.sos: np.ndarray | None
         if spec.cutoff_hz > 0:
-            self.sos = np.ascontiguousarray(
-                signal.butter(
-                    spec.filter_order, spec.cutoff_hz, btype="low", fs=spec.rate, output="sos"
-                ),
-                dtype=float,
+            self.sos, self.zi_unit = _butter_lowpass(
+                int(spec.filter_order), float(spec.cutoff_hz), float(spec.rate)
             )
-            self.zi_unit = signal.sosfilt_zi(self.sos)
         else:
             self.sos = None
         self.zi = None

@@ -1,7 +1,8 @@
 """`make bench`: benchmarks as scripts, printed as ratios measured side by side in one run.
 
 Writes out/bench/plant.json, graph.json, bags.json, convergence.json (the plant's step-size
-study), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
+study), campaign.json (gait steps per second: one process vs the campaign on 1 and 2 dask
+workers), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
 one noise level) and calibrate_filtered_noise.json (the same, one seed and level, with the
 noise low-passed at 100 Hz). Timings are medians over repeats on this machine; the machine is noisy,
 so every figure that matters is a ratio (simulated time over wall time) measured here.
@@ -214,7 +215,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument(
-        "--only", choices=["plant", "graph", "bags", "calibrate", "convergence"], default=None
+        "--only",
+        choices=["plant", "graph", "bags", "calibrate", "convergence", "campaign"],
+        default=None,
     )
     ap.add_argument(
         "--workers", type=int, default=2, help="calibration: candidate fits in parallel (2 cores)"
@@ -289,6 +292,16 @@ def main(argv=None):
                 f"({worst[1]['rms_over_noise']:.2f} of its sensor noise)"
             )
         print(f"wrote {out / 'convergence.json'}")
+    if a.only in (None, "campaign"):
+        from . import campaign_bench
+
+        print(
+            "campaign: gait steps per second, one process vs 1 and 2 dask workers ...", flush=True
+        )
+        cb = campaign_bench.bench(steps=10 if a.quick else 40)
+        (out / "campaign.json").write_text(json.dumps(cb, indent=2))
+        print(campaign_bench.report(cb))
+        print(f"wrote {out / 'campaign.json'}")
     if a.only in (None, "calibrate"):
         from .calibrate_bench import bench_calibrate
 
