@@ -7,6 +7,7 @@ process in task order: a cluster result equal to it does not depend on the worke
 the completion order.
 """
 
+import itertools
 import json
 import math
 
@@ -172,6 +173,8 @@ def test_the_command_on_its_own_local_cluster(tmp_path, reference, capsys):
     cap = capsys.readouterr()
     assert "4/4 tasks (100 %)" in cap.err and "ETA" in cap.err
     assert "2 chunks, 4 rows" in cap.out and "complete" in cap.out
+    summary = json.loads((out / "detector.json").read_text())
+    assert summary["slips"] == 2 and summary["declared"] == 2 and summary["normal_steps"] == 2
     assert _columns(C.read_results(out)) == _columns(reference)
     # a second run finds everything done and starts no cluster
     assert C.main([*args, "--chunk", "3"]) == 0
@@ -222,3 +225,41 @@ def test_a_failing_task_names_its_chunk(tmp_path, monkeypatch):
     assert list(m["chunks"]) == ["00000"] and not m["complete"]
     assert np.isfinite(m["chunks"]["00000"]["worker_seconds"])
     assert m["chunks"]["00000"]["worker_cpu_seconds"] >= 0.0
+
+
+def test_design_envelope_counts_dangerous_slips_made_safe(tmp_path):
+    from slipsole_tools import campaign_design as D
+
+    assert D.wilson(1, 2) == pytest.approx((0.0945, 0.9055), abs=1e-4)
+    assert all(math.isnan(x) for x in D.wilson(0, 0))
+    rows = []
+    # 3 slips (2 dangerous disarmed) x 2 flows x 2 latencies; slip 0 is made safe by flow 10
+    # at either latency, slip 1 by flow 10 at 20 ms only, slip 2 was never dangerous
+    for slip, flow, lat in itertools.product(range(3), (1.0, 10.0), (0.02, 0.06)):
+        safe = flow == 10.0 and (slip == 0 or lat == 0.02)
+        rows.append(
+            {
+                "slip": slip,
+                "flow_multiplier": flow,
+                "latency_s": lat,
+                "body_mass_kg": 70.0,
+                "bladder_height_m": 0.01,
+                "truth_slip": True,
+                "disarmed_dangerous": slip < 2,
+                "armed_dangerous": slip < 2 and not safe,
+            }
+        )
+    s = D.summarise(pa.Table.from_pylist(rows))
+    assert s["population"] == {
+        "70 kg, 10 mm": {"slips": 3, "truth_slips": 3, "dangerous_disarmed": 2}
+    }
+    grid = s["pairs"]["flow_multiplier x latency_s"]["cells"]
+    assert [[c["made_safe"] for c in row] for row in grid] == [[0, 0], [2, 1]]
+    assert grid[1][1]["fraction_safe"] == 0.5 and grid[1][1]["dangerous"] == 2
+    assert s["smallest_flow_for_90pct_per_latency"] == {"20 ms": 10.0, "60 ms": None}
+    written = D.report(tmp_path, pa.Table.from_pylist(rows))
+    assert [p.name for p in written] == [
+        "design.json",
+        "envelope_flow_multiplier_x_latency_s.png",
+    ]
+    assert json.loads(written[0].read_text())["levels"]["latency_s"] == [0.02, 0.06]

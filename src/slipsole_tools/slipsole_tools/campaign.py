@@ -289,6 +289,47 @@ def read_results(out):
     return pa.concat_tables(parts).sort_by([("task", "ascending")])
 
 
+def detector_summary(table) -> dict:
+    """Detection and firing rates of a detector campaign (truth for scoring only)."""
+    import numpy as np
+
+    c = {n: table.column(n).to_numpy(zero_copy_only=False) for n in table.column_names}
+    slip = (c["label"] == "slip") & c["truth_slip"]
+    normal = (c["label"] == "normal") & ~c["truth_slip"]
+    lat = c["latency_s"][slip & c["declared"]]
+    n_n = int(normal.sum())
+    per10k = (lambda k: 1e4 * k / n_n) if n_n else (lambda k: math.nan)
+    return {
+        "slip_steps": int((c["label"] == "slip").sum()),
+        "slips": int(slip.sum()),
+        "dangerous_slips": int((slip & c["truth_dangerous"]).sum()),
+        "declared": int((slip & c["declared"]).sum()),
+        "fired": int((slip & c["fired"]).sum()),
+        "latency_median_s": float(np.median(lat)) if lat.size else math.nan,
+        "latency_p95_s": float(np.percentile(lat, 95)) if lat.size else math.nan,
+        "normal_steps": n_n,
+        "false_declarations": int((normal & c["declared"]).sum()),
+        "false_firings": int((normal & c["fired"]).sum()),
+        "false_declarations_per_10k": per10k(int((normal & c["declared"]).sum())),
+        "false_firings_per_10k": per10k(int((normal & c["fired"]).sum())),
+    }
+
+
+def write_report(kind: str, out: Path) -> list[Path]:
+    """The kind's summary of a complete campaign: <out>/detector.json, or design.json and
+    the envelope heat maps (slipsole_tools.campaign_design)."""
+    from slipsole_common.jsonutil import jsonable
+
+    table = read_results(out)
+    if kind == "design":
+        from .campaign_design import report
+
+        return report(out, table)
+    p = out / f"{kind}.json"
+    p.write_text(json.dumps(jsonable(detector_summary(table)), indent=1))
+    return [p]
+
+
 def _parse_sets(items) -> dict:
     spec = {}
     for item in items or []:
@@ -336,6 +377,9 @@ def main(argv=None):
     except (CT.SpecError, CampaignError, OSError) as e:
         print(f"campaign: error: {e}", file=sys.stderr)
         return 2
+    if m["complete"]:
+        for p in write_report(a.kind, Path(a.out)):
+            print(f"wrote {p}")
     rows = sum(c["rows"] for c in m["chunks"].values())
     state = "complete" if m["complete"] else "incomplete (re-run to resume)"
     print(f"campaign {a.kind}: {len(m['chunks'])} chunks, {rows} rows in {a.out}: {state}")
