@@ -3,8 +3,8 @@ dask workers, and the plant's real-time factor on the full thesis slip with sens
 
 Every figure is measured in one run, side by side, in wall time and in CPU time (the machine
 is shared: wall-clock rates fall with the load, CPU-time rates much less). A "step" is the
-detector campaign's task: one stance through the plant, every sensor, the slip detector and
-the valve controller's firing rule (``campaign_tasks.detector_step``).
+detector campaign's task: one stance through the plant, the sensors the detector reads, the slip
+detector and the valve controller's firing rule (``campaign_tasks.detector_step``).
 
     python -m slipsole_tools.campaign_bench --steps 40
 """
@@ -126,7 +126,10 @@ def plant_realtime(repeats: int = 5) -> dict:
 
 
 def bench(steps: int = 40, chunk: int = 5) -> dict:
-    out = {"step": "plant + every sensor + slip detector + valve controller firing rule"}
+    out = {
+        "step": "plant + the sensors the detector reads (IMU, orientation, wall strain) + slip "
+        "detector + valve controller firing rule"
+    }
     print(f"campaign: {steps} gait steps in one process ...", file=sys.stderr, flush=True)
     out["one_process"] = one_process(steps)
     for w in (1, 2):
