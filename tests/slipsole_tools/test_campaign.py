@@ -214,10 +214,8 @@ def test_a_failing_task_names_its_chunk(tmp_path, monkeypatch):
         def close(self):
             pass
 
-    import dask.distributed
-
     monkeypatch.setattr(C, "_client", lambda workers, scheduler: (Client(), None))
-    monkeypatch.setattr(dask.distributed, "as_completed", lambda futs: list(futs))
+    monkeypatch.setattr(C, "_wait_some", lambda pending: list(pending))
     out = tmp_path / "camp"
     with pytest.raises(C.CampaignError, match=r"chunk 1 \(tasks 1\.\.1\) failed: ValueError"):
         C.run("detector", out, 0, {"n_slips": 3, "n_normal": 0}, chunk=1, progress=False)

@@ -21,6 +21,7 @@ COMMANDS = [
     ("slipsole_tools", "demo"),
     ("slipsole_tools", "bench"),
     ("slipsole_tools", "detector_eval"),
+    ("slipsole_tools", "campaign"),
     ("slipsole_bags", "bag_record"),
     ("slipsole_bags", "bag_replay"),
     ("slipsole_bags", "bag_info"),

@@ -24,7 +24,7 @@ EXECUTABLES = {
     "slipsole_valves": ["valve_controller"],
     "slipsole_bags": ["bag_record", "bag_replay", "bag_info"],
     "slipsole_calibration": ["calibrate"],
-    "slipsole_tools": ["demo", "reproduce", "evaluate", "bench", "detector_eval"],
+    "slipsole_tools": ["demo", "reproduce", "evaluate", "bench", "detector_eval", "campaign"],
 }
 PACKAGES = ["slipsole_msgs", "slipsole_common", *EXECUTABLES]
 

@@ -219,52 +219,67 @@ def run(
     client, cluster = _client(workers, scheduler)
     written = 0
     try:
-        from dask.distributed import as_completed
-
         futs = {
             client.submit(
                 _timed_chunk, kind, chunks[i], key=f"{kind}-{seed}-chunk-{i}", pure=False
             ): i
             for i in todo
         }
-        ac = as_completed(futs)
-        for fut in ac:
-            i = futs[fut]
-            try:
-                rows, seconds = fut.result()
-            except Exception as e:
-                for f in futs:
-                    f.cancel()
-                first = chunks[i][0]["task"]
-                raise CampaignError(
-                    f"campaign {kind}: chunk {i} (tasks {first}..{first + len(chunks[i]) - 1}) "
-                    f"failed: {type(e).__name__}: {e}"
-                ) from e
-            name = _chunk_name(i)
-            _write_chunk(out / "chunks" / name, rows, k["columns"])
-            manifest["chunks"][f"{i:05d}"] = {
-                "file": name,
-                "first_task": chunks[i][0]["task"],
-                "n_tasks": len(chunks[i]),
-                "rows": len(rows),
-                "sha256": _sha256(out / "chunks" / name),
-                "worker_seconds": seconds[0],
-                "worker_cpu_seconds": seconds[1],
-            }
-            manifest["complete"] = len(manifest["chunks"]) == len(chunks)
-            _atomic_write(out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True).encode())
-            bar.update(len(chunks[i]))
-            written += 1
-            if max_chunks is not None and written >= max_chunks and not manifest["complete"]:
-                for f in futs:
-                    f.cancel()
-                log(f"campaign {kind}: stopped after {written} chunks (re-run to resume)")
-                break
+        pending = set(futs)
+        stop = False
+        while pending and not stop:
+            for fut in sorted(_wait_some(pending), key=futs.get):
+                pending.discard(fut)
+                i = futs[fut]
+                try:
+                    rows, seconds = fut.result()
+                except Exception as e:
+                    for f in pending:
+                        f.cancel()
+                    first = chunks[i][0]["task"]
+                    raise CampaignError(
+                        f"campaign {kind}: chunk {i} (tasks {first}..{first + len(chunks[i]) - 1})"
+                        f" failed: {type(e).__name__}: {e}"
+                    ) from e
+                name = _chunk_name(i)
+                _write_chunk(out / "chunks" / name, rows, k["columns"])
+                manifest["chunks"][f"{i:05d}"] = {
+                    "file": name,
+                    "first_task": chunks[i][0]["task"],
+                    "n_tasks": len(chunks[i]),
+                    "rows": len(rows),
+                    "sha256": _sha256(out / "chunks" / name),
+                    "worker_seconds": seconds[0],
+                    "worker_cpu_seconds": seconds[1],
+                }
+                manifest["complete"] = len(manifest["chunks"]) == len(chunks)
+                _atomic_write(
+                    out / MANIFEST, json.dumps(manifest, indent=1, sort_keys=True).encode()
+                )
+                bar.update(len(chunks[i]))
+                written += 1
+                if max_chunks is not None and written >= max_chunks and not manifest["complete"]:
+                    for f in pending:
+                        f.cancel()
+                    log(f"campaign {kind}: stopped after {written} chunks (re-run to resume)")
+                    stop = True
+                    break
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
     return manifest
+
+
+def _wait_some(pending: set, poll_s: float = 1.0) -> list:
+    """The finished futures among ``pending`` (waits at most ``poll_s``, so that Ctrl-C gets
+    through between polls; an empty list when none finished)."""
+    from dask.distributed import wait
+
+    try:
+        return list(wait(list(pending), timeout=poll_s, return_when="FIRST_COMPLETED").done)
+    except TimeoutError:
+        return []
 
 
 def _timed_chunk(kind: str, tasks: list[dict]):

@@ -16,7 +16,9 @@ Kinds:
 * ``design``: one drawn slip per task under one wearer mass and bladder height, run disarmed
   once and armed for every valve flow multiplier x detection latency: the valves open
   ``latency`` after the true slip onset (an idealised detector with that latency) and the
-  plant does the rest (valve dynamics, deflation, impact).
+  plant does the rest (valve dynamics, deflation, impact). The sole is the demo's; its
+  ``impact_cof_rise`` (the unmeasured COF rise under impact, docs/friction.md) can be set
+  (0: plain Coulomb friction).
 """
 
 from __future__ import annotations
@@ -222,6 +224,7 @@ DESIGN_DEFAULTS = {
     "latencies_s": [0.02, 0.06],
     "masses_kg": [70.0],
     "bladder_heights_m": [None],  # None: the scenario sole's own height
+    "impact_cof_rise": None,  # None: the scenario sole's own (the demo's 0.1, docs/friction.md)
 }
 
 
@@ -256,6 +259,11 @@ def design_tasks(spec: dict, seed: int) -> list[dict]:
     lats = _levels(s, "latencies_s", "design", lo=-1e-12)
     masses = _levels(s, "masses_kg", "design", lo=0.0)
     heights = _heights(s)
+    rise = s["impact_cof_rise"]
+    if rise is not None and (
+        isinstance(rise, bool) or not isinstance(rise, (int, float)) or not 0.0 <= rise < 1.0
+    ):
+        raise SpecError(f"campaign design: impact_cof_rise must be null or in [0, 1), got {rise!r}")
     tasks = []
     for mass, height in itertools.product(masses, heights):
         for i in range(n):
@@ -269,6 +277,7 @@ def design_tasks(spec: dict, seed: int) -> list[dict]:
                     "bladder_height_m": height,
                     "flow_multipliers": flows,
                     "latencies_s": lats,
+                    "impact_cof_rise": None if rise is None else float(rise),
                 }
             )
     return tasks
@@ -303,6 +312,8 @@ def design_slip(task: dict) -> list[dict]:
     gp = replace(g, body_mass=(m, m), floor="contaminated")
     sole = copy.deepcopy(design_sole())
     sole.geometry.bladder_height = task["bladder_height_m"]
+    if task.get("impact_cof_rise") is not None:
+        sole.ground_friction.impact_cof_rise = task["impact_cof_rise"]
     sole.validate("sole")
     setup = gait.build_gait_setup(gp, sole, task_rng(task), floor="contaminated")
     r0 = Plant(setup).run()
