@@ -283,9 +283,10 @@ def _wait_some(pending: set, poll_s: float = 1.0) -> list:
 
 
 def _timed_chunk(kind: str, tasks: list[dict]):
-    t0, c0 = time.perf_counter(), time.process_time()
+    # the CPU time of this thread (the task's), not of the worker's communication threads
+    t0, c0 = time.perf_counter(), time.thread_time()
     rows = CT.run_chunk(kind, tasks)
-    return rows, (time.perf_counter() - t0, time.process_time() - c0)
+    return rows, (time.perf_counter() - t0, time.thread_time() - c0)
 
 
 def read_results(out):

@@ -2,7 +2,8 @@
 dask workers, and the plant's real-time factor on the full thesis slip with sensors.
 
 Every figure is measured in one run, side by side, in wall time and in CPU time (the machine
-is shared: wall-clock rates fall with the load, CPU-time rates much less). A "step" is the
+is shared: wall-clock rates fall with the load, CPU-time rates much less; CPU time is the
+running thread's, ``time.thread_time``, in one process and in each task on a worker). A "step" is the
 detector campaign's task: one stance through the plant, the sensors the detector reads, the slip
 detector and the valve controller's firing rule (``campaign_tasks.detector_step``).
 
@@ -31,9 +32,9 @@ def one_process(steps: int, seed: int = 0) -> dict:
     """The detector tasks in a plain loop in this process (after a warm-up)."""
     _warm()
     tasks = CT.detector_tasks({"n_slips": steps // 2, "n_normal": steps - steps // 2}, seed)
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0 = time.perf_counter(), time.thread_time()
     CT.run_chunk("detector", tasks)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     return {
         "steps": len(tasks),
         "wall_seconds": wall,
@@ -105,12 +106,12 @@ def plant_realtime(repeats: int = 5) -> dict:
     sample_all(Plant(setup).run(), suite, setup.params, seed=0)  # warm-up
     walls, cpus, kwalls, kcpus = [], [], [], []
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0 = time.perf_counter(), time.thread_time()
         r = Plant(setup).run()
-        t1, c1 = time.perf_counter(), time.process_time()
+        t1, c1 = time.perf_counter(), time.thread_time()
         sample_all(r, suite, setup.params, seed=0)
         walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
+        cpus.append(time.thread_time() - c0)
         kwalls.append(t1 - t0)
         kcpus.append(c1 - c0)
     sim = setup.duration
