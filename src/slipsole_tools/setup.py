@@ -33,6 +33,7 @@ setup(
             "import_imu = slipsole_tools.imu_import:main",
             "real_gait_eval = slipsole_tools.real_gait_eval:main",
             "foxglove_bridge = slipsole_tools.nodes.foxglove_bridge:main",
+            "campaign = slipsole_tools.campaign:main",
         ],
     },
 )

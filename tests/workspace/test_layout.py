@@ -31,6 +31,7 @@ EXECUTABLES = {
         "bench",
         "detector_eval",
         "foxglove_bridge",
+        "campaign",
     ],
 }
 PACKAGES = ["slipsole_msgs", "slipsole_common", *EXECUTABLES]

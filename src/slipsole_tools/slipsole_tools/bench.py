@@ -2,7 +2,8 @@
 
 Writes out/bench/plant.json, graph.json, bags.json, population.json (the detector and the
 valve controller on the realistic population, population_eval.py), convergence.json (the
-plant's step-size study), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
+plant's step-size study), campaign.json (gait steps per second: one process vs the campaign on
+1 and 2 dask workers), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
 one noise level) and calibrate_filtered_noise.json (the same, one seed and level, with the
 noise low-passed at 100 Hz). Timings are medians over repeats on this machine; the machine is noisy,
 so every figure that matters is a ratio (simulated time over wall time) measured here.
@@ -216,7 +217,16 @@ def main(argv=None):
     ap.add_argument("--out", default="out/bench")
     ap.add_argument(
         "--only",
-        choices=["plant", "graph", "bags", "calibrate", "convergence", "population", "soak"],
+        choices=[
+            "plant",
+            "graph",
+            "bags",
+            "calibrate",
+            "convergence",
+            "population",
+            "soak",
+            "campaign",
+        ],
         default=None,
     )
     ap.add_argument(
@@ -313,6 +323,16 @@ def main(argv=None):
                 f"({worst[1]['rms_over_noise']:.2f} of its sensor noise)"
             )
         print(f"wrote {out / 'convergence.json'}")
+    if a.only in (None, "campaign"):
+        from . import campaign_bench
+
+        print(
+            "campaign: gait steps per second, one process vs 1 and 2 dask workers ...", flush=True
+        )
+        cb = campaign_bench.bench(steps=10 if a.quick else 40)
+        (out / "campaign.json").write_text(json.dumps(cb, indent=2))
+        print(campaign_bench.report(cb))
+        print(f"wrote {out / 'campaign.json'}")
     if a.only in (None, "calibrate"):
         from .calibrate_bench import bench_calibrate
 
