@@ -122,9 +122,12 @@ def test_design_task_runs_one_slip_disarmed_and_armed():
     r = rows[0]
     assert r["disarmed_dangerous"] and r["fired"]
     assert r["disarmed_peak_speed_mps"] > 0.5
-    # 10x valves opened 20 ms after the onset slow the slide down (not enough to make it safe)
-    assert r["armed_peak_speed_mps"] < r["disarmed_peak_speed_mps"] - 0.1
-    assert r["armed_slide_m"] < r["disarmed_slide_m"]
+    # the design sole is the demo's, on its physical floor (vegetable oil on vinyl, treaded heel;
+    # docs/friction.md): there the collapse does not shorten the slide (film_answer measured
+    # +0.9 cm at 10x); the valves act (the slip changes), and it stays dangerous
+    assert r["armed_dangerous"]
+    assert r["armed_peak_speed_mps"] != pytest.approx(r["disarmed_peak_speed_mps"], abs=1e-3)
+    assert r["armed_slide_m"] >= r["disarmed_slide_m"] - 0.005
 
 
 # ---------------------------------------------------------------------- on a LocalCluster
