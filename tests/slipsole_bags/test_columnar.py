@@ -226,8 +226,11 @@ def test_tiled_long_bag_evaluates_every_slip(tmp_path):
     rep = evaluate_bag(tmp_path / "tiled", None, figure=False)
     opens = [c["stamp"] for c in rep["valve_commands"] if c["open"]]
     period = (info["seconds"] + 0.1) / 3
+    # the first repetition fires where the single bag does; the later ones within 2 samples
+    # of it: the detector keeps the attitude error and gyro bias learned at the earlier rests
+    assert opens[0] == pytest.approx(one["actuation_command_s"], abs=1e-6)
     assert opens == pytest.approx(
-        [one["actuation_command_s"] + k * period for k in range(3)], abs=1e-6
+        [one["actuation_command_s"] + k * period for k in range(3)], abs=2.001e-3
     )
     assert len(rep["impulse_reports"]) == 3 and rep["refused"] == one["refused"]
     assert rep["samples"]["imu"] == 3 * one["samples"]["imu"]

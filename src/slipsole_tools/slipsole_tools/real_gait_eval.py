@@ -43,6 +43,7 @@ import numpy as np
 from slipsole_detector.detector import (
     DetectorConfig,
     SlipDetector,
+    SoleGeometry,
     quaternion_pitch_array,
 )
 from slipsole_valves.controller import ControllerConfig
@@ -224,6 +225,15 @@ def recording_spec(rec: Recording, folder: Path, overrides: dict | None = None) 
 
 
 # ------------------------------------------------------------------ the cores over a bag
+def detector_config(spec: I.RecordingSpec) -> DetectorConfig:
+    """The detector as the recording's sole would be configured: the wearer's mass and the
+    IMU's declared position in sole_link (``mounting.lever_arm``, or ``mounting.relocate``
+    where the IMU was moved), the lever arm of the rolling compensation; the rest default."""
+    pos = spec.mounting.relocate if spec.mounting.relocate is not None else spec.mounting.lever_arm
+    geo = SoleGeometry(imu_x=float(pos[0]), imu_z=float(pos[2]))
+    return DetectorConfig(body_mass=spec.load.body_mass, geometry=geo)
+
+
 def detector_inputs(streams: dict, dcfg: DetectorConfig) -> dict:
     """The arrays ``evaluate_streams`` feeds ``SlipDetector.run`` (same selection and order)."""
     imu, ws = streams["imu"], streams["wall_strain"]
@@ -521,7 +531,7 @@ def evaluate_recording(
     imp = I.import_recording(folder / rec.file, bag, spec)
     t1 = time.perf_counter()
     mass = spec.load.body_mass
-    dcfg = DetectorConfig(body_mass=mass)
+    dcfg = detector_config(spec)
     ccfg = ControllerConfig(body_mass=mass)
     cores = run_cores(bag, dcfg, ccfg)
     t2 = time.perf_counter()
