@@ -497,9 +497,10 @@ class SlipEstimate:
     _S_Q_HI,  # largest |f| of the quiet window
     _S_REST_LO,  # smallest a_x of the rest window
     _S_REST_HI,  # largest a_x of the rest window
-) = range(47)
+    _S_PUSH,  # 1 once this stance has been on its heel or at rest: forefoot contact is push-off
+) = range(48)
 _RING = 64  # (stamp, v_c) pairs of the contact velocity, for its slope
-_S_RING0 = 47
+_S_RING0 = 48
 _N_STATE = _S_RING0 + 2 * _RING
 # Configuration vector (float64)
 (
@@ -858,6 +859,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         if s[_S_STANCE] == 0.0 and load > c[_C_STANCE_ON] * W:
             s[_S_STANCE] = 1.0
             s[_S_TSTANCE] = stamp
+            s[_S_PUSH] = 0.0
             s[_S_REST_T] = 0.0
             s[_S_INREST] = 0.0
             contact = 0 if th <= c[_C_FLAT_PITCH] else 1
@@ -978,6 +980,9 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
                     s[_S_DECEL_T] += dt
                 else:
                     s[_S_DECEL_T] = 0.0
+    if stance and after_impact and (contact == 0 or s[_S_INREST] != 0.0):
+        s[_S_PUSH] = 1.0
+    push_off = s[_S_PUSH] != 0.0
     slide_v = c[_C_SLIDE_V]
     unc = c[_C_LEVER_UNC]
     ok_load = finite_load and load >= c[_C_MIN_LOAD] * W
@@ -986,13 +991,18 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             if contact == 0 and vc > slide_v:
                 s[_S_SLIP] = 1.0 if a_c >= 0.0 else 2.0
                 s[_S_ONSET] = s[_S_TVMIN]
-            elif contact == 1 and vc < -slide_v:
+            elif contact == 1 and push_off and vc < -slide_v:
                 s[_S_SLIP] = -1.0
                 s[_S_ONSET] = s[_S_TVMAX]
         elif contact == 0 and vc - s[_S_VMIN] - unc * abs(wy_c - s[_S_WMIN]) > slide_v and a_c > 0:
             s[_S_SLIP] = 1.0
             s[_S_ONSET] = s[_S_TVMIN]
-        elif contact == 1 and s[_S_VMAX] - vc - unc * abs(wy_c - s[_S_WMAX]) > slide_v and a_c < 0:
+        elif (
+            contact == 1
+            and push_off
+            and s[_S_VMAX] - vc - unc * abs(wy_c - s[_S_WMAX]) > slide_v
+            and a_c < 0
+        ):
             s[_S_SLIP] = -1.0
             s[_S_ONSET] = s[_S_TVMAX]
         elif contact == 0 and s[_S_DECEL_T] >= c[_C_DECEL_T] and s[_S_VREF] - vc > slide_v:
@@ -1019,6 +1029,8 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         a_along = -a_c
     elif kind == 2.0:
         u = s[_S_VREF] - vc  # the speed it has lost since the impact: its speed was >= u
+    if kind == 2.0 and contact != 0:
+        u = 0.0  # a decelerating heel slide ends when the foot is off its heel
     if kind != 0.0 and (u < 0.5 * slide_v or not stance or fault):
         _end_slip(s)  # recovered (or nothing to judge on)
         kind = 0.0

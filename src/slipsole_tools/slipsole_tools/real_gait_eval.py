@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from slipsole_common import schema
 from slipsole_detector.detector import (
     DetectorConfig,
     SlipDetector,
@@ -517,9 +518,18 @@ def _summ(x) -> dict | None:
 
 
 def evaluate_recording(
-    rec: Recording, folder: Path, work: Path, variant: str = "baseline", *, keep_bag: bool = False
+    rec: Recording,
+    folder: Path,
+    work: Path,
+    variant: str = "baseline",
+    *,
+    keep_bag: bool = False,
+    detector: dict | None = None,
 ) -> dict | None:
-    """Import one recording (one variant) as a bag, run the cores, tabulate per step."""
+    """Import one recording (one variant) as a bag, run the cores, tabulate per step.
+
+    ``detector``: overrides of the detector's configuration (a partial, nested or dotted
+    mapping, ``schema.overlay``), e.g. ``{"policy": {"fire_speed": 0.8}}`` for a sweep."""
     ov = variant_overrides(variant, rec)
     if ov is None:
         return None
@@ -532,6 +542,8 @@ def evaluate_recording(
     t1 = time.perf_counter()
     mass = spec.load.body_mass
     dcfg = detector_config(spec)
+    if detector:
+        dcfg = schema.validate(schema.overlay(dcfg, detector))
     ccfg = ControllerConfig(body_mass=mass)
     cores = run_cores(bag, dcfg, ccfg)
     t2 = time.perf_counter()
