@@ -18,7 +18,7 @@ def strain_for(load, c0=4.9, c1=2026.5):
     return 1.0 / (1.0 + (load - c0) / c1) - 1.0
 
 
-def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False):
+def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False, az=G):
     imu_pub, strain_pub = pubs
     s = WallStrain()
     s.header.stamp = s_to_stamp(t)
@@ -38,7 +38,7 @@ def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False):
     m.header.stamp = s_to_stamp(t)
     m.header.frame_id = frame
     m.linear_acceleration.x = math.nan if nan else ax
-    m.linear_acceleration.z = G
+    m.linear_acceleration.z = az
     m.orientation.w = 1.0
     m.orientation_covariance[0] = 1e-4
     imu_pub.publish(m)
@@ -101,5 +101,49 @@ def test_detector_node_detects_a_slip_and_refuses_bad_samples(ros_domain, tmp_pa
             10.0,
             "diagnostics report the refusals",
         )
+        assert node.alive()
+        assert node.stop() == 0
+
+
+def test_detector_node_reports_an_upside_down_imu_and_never_slips(ros_domain, tmp_path):
+    """Bad input (issue 9): specific force at rest pointing down the IMU's z axis (mounted
+    upside down) -> /diagnostics ERROR naming it, and a forward slide after it is not a slip."""
+    with (
+        NodeProcess("slipsole_detector", "slip_detector", log_dir=tmp_path) as node,
+        Probe() as probe,
+    ):
+        imu_pub = probe.node.create_publisher(Imu, "imu", SENSOR_QOS)
+        strain_pub = probe.node.create_publisher(WallStrain, "wall_strain", SENSOR_QOS)
+        states = probe.collect(SlipState, "slip_state", reliable(50))
+        diags = probe.collect(DiagnosticArray, "/diagnostics")
+        probe.wait(
+            lambda: (
+                imu_pub.get_subscription_count() > 0
+                and strain_pub.get_subscription_count() > 0
+                and probe.node.count_publishers("slip_state") > 0
+            ),
+            20.0,
+            "discovery",
+        )
+        t = 0.0
+        deadline = 300
+        while len(states) < 150 and deadline:  # at rest, upside down
+            send(probe, (imu_pub, strain_pub), t, az=-G)
+            t += 1e-3
+            probe.spin(0.002)
+            deadline -= 1
+
+        def error():
+            return [st for d in diags for st in d.status if st.level == b"\x02" or st.level == 2]
+
+        probe.wait(lambda: error(), 10.0, "diagnostics ERROR")
+        assert "upside down" in error()[-1].message
+        n_before = len(states)
+        for _k in range(150):  # a forward slide at 3 m/s^2, still upside down
+            send(probe, (imu_pub, strain_pub), t, ax=3.0, az=-G)
+            t += 1e-3
+            probe.spin(0.001)
+        probe.wait(lambda: len(states) > n_before + 100, 10.0, "slide states")
+        assert not any(s.slipping for s in states)
         assert node.alive()
         assert node.stop() == 0

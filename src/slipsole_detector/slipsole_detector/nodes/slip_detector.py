@@ -73,11 +73,14 @@ class SlipDetectorNode(Node):
             )
         self.diag = Diagnostics(self, "slip detector")
         self.create_timer(0.05, self._watch)
+        p, g = self.cfg.policy, self.cfg.geometry
         self.get_logger().info(
-            f"slip_detector: rise > {self.cfg.rise_threshold} m/s with a_x > "
-            f"{self.cfg.accel_threshold} m/s^2 in stance (load > {self.cfg.min_load} BW of "
-            f"{self.cfg.body_mass} kg)"
+            f"slip_detector: contact-point slides over {p.slide_speed} m/s declared, fired when "
+            f"projected to {p.fire_speed} m/s or {p.fire_distance} m within {p.horizon} s; "
+            f"IMU at ({g.imu_x}, {g.imu_z}) m in sole_link; stance above {self.cfg.stance_on} BW "
+            f"of {self.cfg.body_mass} kg"
         )
+        self._fault_logged = False
 
     # ---------------------------------------------------------------- inputs
     def _on_strain(self, msg: WallStrain):
@@ -153,6 +156,8 @@ class SlipDetectorNode(Node):
         out.estimated_normal_force = float(e.estimated_normal_force)
         self.pub.publish(out)
         self._published += 1
+        if e.fault and not self._fault_logged:
+            self._diag()
 
     def _refuse(self, reason: str):
         self.get_logger().warn(f"refused input: {reason}", throttle_duration_sec=1.0)
@@ -170,7 +175,17 @@ class SlipDetectorNode(Node):
             level, msg = 1, f"refused inputs: {h['last_rejection']}"
         if silent:
             level, msg = 1, "no IMU input"
+        if h["fault"]:  # wrong units or frame: the detector declares nothing until restarted
+            level, msg = 2, h["fault"]
+            if not self._fault_logged:
+                self.get_logger().error(f"input fault: {h['fault']}")
+                self._fault_logged = True
         values = [("published", self._published), ("rejected", sum(h["rejected"].values()))]
+        values += [
+            ("rests", h["rests"]),
+            ("attitude error at rest [deg]", f"{math.degrees(h['attitude_error_rad']):.2f}"),
+            ("gyro bias at rest [rad/s]", f"{h['gyro_bias_rad_s']:.4f}"),
+        ]
         values += [(f"rejected: {k}", n) for k, n in h["rejected"].items()]
         self.diag.update(level, msg, values)
 
