@@ -325,22 +325,20 @@ def test_evaluate_replays_an_imported_bag(tmp_path):
     assert rep["detection_time_s"] is None and not rep["actuated"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="FrictionImpulseMonitor estimates the weight as the median normal "
-    "force of the 0.3 s before an actuation; on a real recording that "
-    "window starts in the swing (F = 0), the median is 0 and the report "
-    "fails ('weight: must be > 0'); until the monitor is fixed the "
-    "importer leaves /ground_wrench out by default",
-)
 @needs_fixture
 def test_evaluate_with_the_ground_wrench_on_a_real_recording(tmp_path):
+    """FrictionImpulseMonitor estimated the weight as the median normal force of the 0.3 s
+    before an actuation, swing samples (F = 0) included: on a real recording the median was 0
+    and the report failed ('weight: must be > 0'). It now takes the loaded samples only."""
     rec = E.CATALOGUE[0]
     I.import_recording(
         FIXTURE / rec.file, tmp_path / "bag", E.recording_spec(rec, FIXTURE), ground_wrench=True
     )
-    evaluate_bag(tmp_path / "bag", None, mass=70.0, figure=False)
+    rep = evaluate_bag(tmp_path / "bag", None, mass=70.0, figure=False)
+    opens = [c for c in rep["valve_commands"] if c["open"]]
+    assert len(rep["impulse_reports"]) == len(opens)
+    for r in rep["impulse_reports"]:  # one per valve firing, each with a stance weight
+        assert r["weight"] > 0.3 * 70.0 * 9.80665
 
 
 def _slice(src: Path, dst: Path, n: int) -> Path:

@@ -764,8 +764,9 @@ class FrictionImpulseMonitor:
     (the defaults of the keyword arguments are those of :class:`ImpulseConfig`).
 
     Report definitions: weight = ``weight`` or the median F_N over the
-    pre-window before the actuation; impulse fields from ``net_momentum_change``
-    with F_f = mu F_N; cof_peak = max coefficient_of_friction(F_h, F_N) over the
+    pre-window before the actuation (samples above ``min_normal`` only); impulse
+    fields from ``net_momentum_change`` with F_f = mu F_N; cof_peak = max
+    coefficient_of_friction(F_h, F_N) over the
     first impact pulse [t2, t3] (to the window end if t3 is missing);
     required_cof_peak = max required_cof(F_h, F_N) over the whole report window;
     slip onset from ``slip_onset`` with v_onset = v_stop; stopping time and
@@ -1031,7 +1032,9 @@ class FrictionImpulseMonitor:
 
         weight, estimated = self.weight, False
         if weight is None:
-            stance = fn[tw < ta]
+            # loaded samples only: before an early actuation the window reaches into the
+            # swing (F_N = 0), whose samples are no estimate of the weight
+            stance = fn[(tw < ta) & (fn > self.min_normal)]
             if stance.size:
                 weight, estimated = float(np.median(stance)), True
                 notes.append(f"weight {weight:.1f} N estimated from {stance.size} stance samples")
