@@ -1,6 +1,7 @@
 """`make bench`: benchmarks as scripts, printed as ratios measured side by side in one run.
 
-Writes out/bench/plant.json, graph.json, bags.json, convergence.json (the plant's step-size
+Writes out/bench/plant.json, graph.json (with the detector trade-off's bars,
+detector_tradeoff.json/.png), bags.json, convergence.json (the plant's step-size
 study), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
 one noise level) and calibrate_filtered_noise.json (the same, one seed and level, with the
 noise low-passed at 100 Hz). Timings are medians over repeats on this machine; the machine is noisy,
@@ -214,7 +215,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/bench")
     ap.add_argument(
-        "--only", choices=["plant", "graph", "bags", "calibrate", "convergence"], default=None
+        "--only",
+        choices=["plant", "graph", "bags", "calibrate", "convergence", "detector"],
+        default=None,
     )
     ap.add_argument(
         "--workers", type=int, default=2, help="calibration: candidate fits in parallel (2 cores)"
@@ -254,6 +257,12 @@ def main(argv=None):
             f"{g['plant_headroom_commandable']:.1f}x commandable (target >= 5x)"
         )
         print(f"wrote {out / 'graph.json'}")
+    if a.only in (None, "detector"):
+        # issue 9: the firing policy's trade-off (sim + real walks), merged into graph.json
+        from slipsole_tools import detector_bench
+
+        kw = ["--slips", "20", "--normal", "100"] if a.quick else []
+        detector_bench.main([*kw, "--out", str(out), "--workers", str(a.workers)])
     if a.only in (None, "bags"):
         b = bench_bags_section(5.0 if a.quick else 60.0)
         (out / "bags.json").write_text(json.dumps(b, indent=2, default=float))
