@@ -445,6 +445,7 @@ class SlipEstimate:
     cop: float = math.nan  # centre of pressure, fraction of the sole from the heel
     contact_accel: float = 0.0  # slope of velocity over accel_time
     fault: int = 0  # a latched input fault (FAULTS), 0 none
+    imu_velocity: float = 0.0  # the IMU's own integrated forward velocity (diagnostic)
 
 
 # --------------------------------------------------------------------- compiled step
@@ -562,6 +563,7 @@ OUTPUT_FIELDS = (
     "cop",
     "contact_accel",
     "fault",
+    "imu_velocity",
 )
 # Return codes of the step functions
 OK, IMU_NONFINITE, IMU_ORDER, STRAIN_NONFINITE, STRAIN_ORDER = 0, 1, 2, 3, 4
@@ -1069,6 +1071,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     out[12] = cop
     out[13] = a_c
     out[14] = s[_S_FAULT]
+    out[15] = s[_S_VIMU] if stance else 0.0
     return OK
 
 
@@ -1229,6 +1232,7 @@ class SlipDetector:
             float(o[12]),
             float(o[13]),
             int(o[14]),
+            float(o[15]),
         )
 
     def run(

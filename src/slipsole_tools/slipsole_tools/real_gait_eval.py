@@ -411,7 +411,7 @@ def step_rows(stances, trace, inputs, commands, load_cop, weight, pivots) -> lis
         for k in ("heel", "forefoot")
         if pivots.get(k)
     }
-    vel, ax = trace["velocity"], trace["accel_x"]
+    vel, ax = trace["imu_velocity"], trace["accel_x"]  # the IMU's, as the old detector's v
     reset = vel == 0.0  # the detector restarts v (stance onset, zero-velocity update)
     rows = []
     for k, s in enumerate(stances):
@@ -955,7 +955,8 @@ def _steps_figure(plt, path, name, r, tr, first=4, count=3):
     ax[0].plot(tt, trace["accel_x"][m], lw=0.8, label="a_x (floor frame, the detector's)")
     ax[0].axhline(0.5, color="k", ls=":", lw=0.7, label="accel threshold 0.5 m/s^2")
     ax[0].set(ylabel="m/s^2", ylim=(-25, 25))
-    ax[1].plot(tt, trace["velocity"][m], lw=1.0, label="detector velocity estimate v")
+    ax[1].plot(tt, trace["imu_velocity"][m], lw=1.0, label="IMU velocity (detector's integral)")
+    ax[1].plot(tt, trace["velocity"][m], lw=1.0, label="contact-point velocity v_c (detector)")
     for k, col in (("heel", "C2"), ("forefoot", "C3")):
         if tr["pivots"].get(k):
             vr, _ = rolling_kinematics(t, x["gyr"], pitch, tr["pivots"][k])
@@ -1083,7 +1084,7 @@ def _rolling_figure(plt, path, traces):
     for s in stances:
         m = (t >= s.ic) & (t <= s.tc)
         f = (t[m] - s.ic) / (s.tc - s.ic)
-        V.append(np.interp(grid, f, trace["velocity"][m]))
+        V.append(np.interp(grid, f, trace["imu_velocity"][m]))
         roll = np.zeros(m.sum())
         tm = t[m]
         if "heel" in vr:
