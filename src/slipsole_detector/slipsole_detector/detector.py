@@ -211,6 +211,14 @@ class SoleGeometry:
         desc="centre of pressure ahead of this fraction: forefoot contact (between: the pitch "
         "sign decides)",
     )
+    toe_off_cop: float = param(
+        0.85,
+        unit="fraction",
+        lo=0.0,
+        hi=1.0,
+        desc="no new slide is declared while the centre of pressure is beyond this: toe off, "
+        "the foot leaves under a falling load (its swing starts there, docs/real-gait.md)",
+    )
     flat_pitch: float = param(
         0.087,
         unit="rad",
@@ -311,8 +319,19 @@ class FiringPolicy:
         unit="s",
         lo=0.0,
         hi=0.2,
-        desc="no slide is declared this long after the stance begins (the impact decelerates "
+        desc="no slide is declared until this long after the impact (the impact decelerates "
         "a shoe IMU at 30-110 m/s^2 in its first 40 ms, docs/real-gait.md)",
+    )
+    impact_g: float = param(
+        2.0,
+        unit="g",
+        lo=1.0,
+        hi=100.0,
+        desc="|f| above this early in the stance is the impact still ringing: impact_time "
+        "counts from its last sample (anchored on the IMU, not on the load's onset)",
+    )
+    impact_span: float = param(
+        0.15, unit="s", lo=0.0, hi=1.0, desc="how long after touchdown an |f| peak is the impact"
     )
     decel_accel: float = param(
         1.0,
@@ -499,9 +518,10 @@ class SlipEstimate:
     _S_REST_LO,  # smallest a_x of the rest window
     _S_REST_HI,  # largest a_x of the rest window
     _S_PUSH,  # 1 once this stance has been on its heel or at rest: forefoot contact is push-off
-) = range(48)
+    _S_TIMPACT,  # the impact's last instant: stance start, or the last |f| above impact_g
+) = range(49)
 _RING = 64  # (stamp, v_c) pairs of the contact velocity, for its slope
-_S_RING0 = 48
+_S_RING0 = 49
 _N_STATE = _S_RING0 + 2 * _RING
 # Configuration vector (float64)
 (
@@ -545,7 +565,10 @@ _N_STATE = _S_RING0 + 2 * _RING
     _C_G_HI,
     _C_SWING_T,
     _C_LEVER_UNC,
-) = range(40)
+    _C_IMPACT_G,
+    _C_IMPACT_SPAN,
+    _C_TOE_OFF_COP,
+) = range(43)
 # Output row, one per IMU sample
 OUTPUT_FIELDS = (
     "stamp",
@@ -634,6 +657,9 @@ def _pack_config(c: DetectorConfig) -> np.ndarray:
             k.gravity_high,
             r.swing_time,
             ge.lever_uncertainty,
+            p.impact_g,
+            p.impact_span,
+            ge.toe_off_cop,
         ],
         dtype=np.float64,
     )
@@ -861,6 +887,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         if s[_S_STANCE] == 0.0 and load > c[_C_STANCE_ON] * W:
             s[_S_STANCE] = 1.0
             s[_S_TSTANCE] = stamp
+            s[_S_TIMPACT] = stamp
             s[_S_PUSH] = 0.0
             s[_S_REST_T] = 0.0
             s[_S_INREST] = 0.0
@@ -884,6 +911,12 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_STANCE] = 0.0
             _end_slip(s)
     stance = s[_S_STANCE] != 0.0
+    if (
+        stance
+        and stamp - s[_S_TSTANCE] <= c[_C_IMPACT_SPAN]
+        and ax_b * ax_b + ay_b * ay_b + az_b * az_b > (c[_C_IMPACT_G] * c[_C_G]) ** 2
+    ):
+        s[_S_TIMPACT] = stamp  # the IMU still rings from the impact
     if gap and stance:
         _reset_velocity(s, stamp, v_roll)
     if stance and contact != int(s[_S_CONTACT]):
@@ -909,7 +942,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         # 8 foot-flat rest
         lim = c[_C_REST_A] if s[_S_NREST] > 0.0 else c[_C_G] * math.sin(c[_C_MAX_ATT])
         wmax = max(abs(wx), abs(wy_c), abs(wz))
-        settled = stamp - s[_S_TSTANCE] >= c[_C_IMPACT_T]
+        settled = stamp - s[_S_TIMPACT] >= c[_C_IMPACT_T]
         steady = s[_S_REST_N] == 0.0 or (
             max(s[_S_REST_HI], ax) - min(s[_S_REST_LO], ax) < c[_C_REST_A]
         )
@@ -949,7 +982,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     s[_S_AXPREV] = ax
     vc = s[_S_VC]
     # 9 slides, with their direction
-    after_impact = stance and stamp - s[_S_TSTANCE] >= c[_C_IMPACT_T]
+    after_impact = stance and stamp - s[_S_TIMPACT] >= c[_C_IMPACT_T]
     absolute = s[_S_ABS] != 0.0
     if stance:
         if absolute:  # onset = the last instant the contact point stood or moved the other way
@@ -988,7 +1021,8 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     slide_v = c[_C_SLIDE_V]
     unc = c[_C_LEVER_UNC]
     ok_load = finite_load and load >= c[_C_MIN_LOAD] * W
-    if s[_S_SLIP] == 0.0 and after_impact and ok_load and not fault:
+    toe_off = math.isfinite(cop) and cop > c[_C_TOE_OFF_COP]
+    if s[_S_SLIP] == 0.0 and after_impact and ok_load and not fault and not toe_off:
         if absolute:
             if contact == 0 and vc > slide_v:
                 s[_S_SLIP] = 1.0 if a_c >= 0.0 else 2.0

@@ -29,6 +29,7 @@ import argparse
 import json
 import math
 import os
+import pickle
 import sys
 import tempfile
 import time
@@ -256,13 +257,21 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=max(1, min(2, os.cpu_count() or 1)))
     ap.add_argument("--no-real", action="store_true", help="skip the real recordings")
     ap.add_argument("--out", default="out/bench")
+    ap.add_argument("--cache", default=None, help="keep the simulated population in this file")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     print(f"detector bench: simulating {a.slips} slip + {a.normal} normal steps ...", flush=True)
-    pop = simulated_population("slip", a.slips, a.seed, a.workers)
-    pop += simulated_population("normal", a.normal, a.seed + 1, a.workers)
+    cache = Path(a.cache) if a.cache else None
+    key = (a.slips, a.normal, a.seed)
+    if cache and cache.exists() and pickle.loads(cache.read_bytes())["key"] == key:
+        pop = pickle.loads(cache.read_bytes())["population"]
+    else:
+        pop = simulated_population("slip", a.slips, a.seed, a.workers)
+        pop += simulated_population("normal", a.normal, a.seed + 1, a.workers)
+        if cache:
+            cache.write_bytes(pickle.dumps({"key": key, "population": pop}))
     t1 = time.perf_counter()
     print(f"  {t1 - t0:.0f} s; sweeping {len(THRESHOLDS)} thresholds ...", flush=True)
     sim = sweep(pop)
