@@ -2,8 +2,8 @@
 
 The recordings hold no slip: every declared slip is a false alarm. These tests pin the
 structure of the evaluation and that its result does not hinge on the derived load; the bar
-itself (no valve firing on any real recording) is an xfail(strict) test that flips when the
-detector redesign of issue 9 lands.
+itself (no valve firing on any real recording) is an xfail(strict) test: the redesign of issue 9
+brought the firings from 273 to 5 of 273 steps, not yet to none.
 """
 
 import json
@@ -131,15 +131,15 @@ def test_every_recording_is_evaluated_with_json_and_figures(folder_report):
         assert np.isfinite(r["declared_fraction"]) and np.isfinite(r["fired_fraction"])
 
 
-# The bar of issue 9, part 3. It FAILS with the current detector (measured: a slip declared
-# and the valves fired on every one of the 273 real steps; docs/real-gait.md). It is
-# expected to fail until the detector redesign lands; strict, so that it flips then.
+# The bar of issue 9, part 3. The old detector fired on 273 of 273 real steps; the redesigned
+# one (contact-point velocity, IMU-anchored impact window, rests, firing policy) fires on 5 of
+# 273 (MS walk 4 of 146, stairs up 1 of 35; docs/detector.md). Still failing, so still a strict
+# xfail: it flips when no real step fires.
 @pytest.mark.xfail(
     strict=True,
-    reason="the current detector declares a slip on ~100 % of "
-    "real steps (the foot rolling over heel and forefoot "
-    "moves the IMU forward) and the controller fires on "
-    "them; expected to pass after the detector redesign",
+    reason="the redesigned detector still fires the valves on 5 of 273 real steps (MS walk: "
+    "attitude error of its right sensor over ~0.1 s foot flats; stairs up: a forefoot pivot "
+    "far from the level-walk geometry); docs/detector.md",
 )
 def test_no_valve_firing_on_any_real_recording(folder_report):
     _out, rep = folder_report

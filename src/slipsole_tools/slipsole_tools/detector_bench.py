@@ -176,8 +176,9 @@ def sweep(population: list, thresholds=THRESHOLDS, base: DetectorConfig | None =
     return out
 
 
-def real_sweep(thresholds=THRESHOLDS) -> dict | None:
-    """Valve firings per step on every real walking recording (real ValveController)."""
+def real_sweep(thresholds=THRESHOLDS, policy: dict | None = None) -> dict | None:
+    """Valve firings per step on every real walking recording (real ValveController);
+    ``policy``: further overrides of ``DetectorConfig.policy``."""
     from . import real_gait_eval as E
 
     folder = E.fixture_folder()
@@ -189,9 +190,8 @@ def real_sweep(thresholds=THRESHOLDS) -> dict | None:
             tot = {"steps": 0, "declared_steps": 0, "fired_steps": 0, "valve_firings": 0}
             per = {}
             for rec in E.CATALOGUE:
-                r = E.evaluate_recording(
-                    rec, folder, Path(d), detector={"policy": {"fire_speed": thr}}
-                )
+                pol = {**(policy or {}), "fire_speed": thr}
+                r = E.evaluate_recording(rec, folder, Path(d), detector={"policy": pol})
                 r.pop("_trace")
                 per[rec.name] = {k: r[k] for k in tot}
                 for k in tot:
@@ -258,6 +258,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-real", action="store_true", help="skip the real recordings")
     ap.add_argument("--out", default="out/bench")
     ap.add_argument("--cache", default=None, help="keep the simulated population in this file")
+    ap.add_argument("--horizons", default="", help="also sweep policy.horizon (s, comma separated)")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -279,6 +280,17 @@ def main(argv=None) -> int:
     real = None if a.no_real else real_sweep()
     t3 = time.perf_counter()
     default = f"{DetectorConfig().policy.fire_speed:g}"
+    horizons = {}
+    for h in [float(x) for x in a.horizons.split(",") if x]:
+        base = DetectorConfig()
+        base = replace(base, policy=replace(base.policy, horizon=h))
+        thr = (float(default),)
+        rs = None if a.no_real else real_sweep(thr, {"horizon": h})
+        horizons[f"{h:g}"] = {
+            "simulated": sweep(pop, thr, base)[default],
+            "real": rs[default]["total"] if rs else None,
+        }
+        print(f"  horizon {h:g} s done", flush=True)
     doc = {
         "what": "issue 9 detector trade-off over policy.fire_speed (main generator + real walks)",
         "population": {
@@ -294,6 +306,7 @@ def main(argv=None) -> int:
         "simulated": sim,
         "real": real,
         "seconds": {"simulate": t1 - t0, "sweep": t2 - t1, "real": t3 - t2},
+        "horizon_sweep": horizons,
     }
     (out / "detector_tradeoff.json").write_text(json.dumps(doc, indent=2, default=float))
     figure(doc, out / "detector_tradeoff.png")
