@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from slipsole_bags.bagio import BagReader
+from slipsole_detector.detector import DetectorConfig, SoleGeometry
 from slipsole_tools import gait_load as GL
 from slipsole_tools import imu_import as I
 from slipsole_tools import real_gait_eval as E
@@ -321,7 +322,16 @@ def test_evaluate_replays_an_imported_bag(tmp_path):
     assert rep["refused"] == {"detector": 0, "controller": 0} and rep["problems"] == []
     assert rep["samples"]["imu"] == rep["samples"]["wall_strain"] == len(t)
     assert (tmp_path / "ev" / "evaluation.json").exists()
-    # a foot that only rotates about the IMU never moves it: nothing to declare
+    # The synthetic foot rotates about the IMU, which never moves. Replaced assertion (issue 9):
+    # the old detector integrated the IMU's velocity and saw nothing; the redesign estimates the
+    # contact point's velocity, and with its default geometry (heel and forefoot pivots away
+    # from the IMU) a foot turning while the IMU stays put means a sliding contact point.
+    assert rep["detection_time_s"] is not None
+    # told that the foot turns about the IMU itself (every pivot there), nothing to declare
+    at_imu = SoleGeometry(imu_x=0.1, imu_z=0.0, heel_x=0.1, forefoot_x=0.1, forefoot_z=0.0)
+    rep = evaluate_bag(
+        tmp_path / "bag", None, detector=DetectorConfig(body_mass=70.0, geometry=at_imu)
+    )
     assert rep["detection_time_s"] is None and not rep["actuated"]
 
 
