@@ -1,6 +1,7 @@
 """`make bench`: benchmarks as scripts, printed as ratios measured side by side in one run.
 
-Writes out/bench/plant.json, graph.json, bags.json, population.json (the detector and the
+Writes out/bench/plant.json, graph.json (with the detector trade-off's bars,
+detector_tradeoff.json/.png), bags.json, population.json (the detector and the
 valve controller on the realistic population, population_eval.py), convergence.json (the
 plant's step-size study), campaign.json (gait steps per second: one process vs the campaign on
 1 and 2 dask workers), calibrate.json (the calibration workflow's confusion matrix; ``--quick``: one seed,
@@ -226,6 +227,7 @@ def main(argv=None):
             "population",
             "soak",
             "campaign",
+            "detector",
         ],
         default=None,
     )
@@ -267,6 +269,12 @@ def main(argv=None):
             f"{g['plant_headroom_commandable']:.1f}x commandable (target >= 5x)"
         )
         print(f"wrote {out / 'graph.json'}")
+    if a.only in (None, "detector"):
+        # issue 9: the firing policy's trade-off (sim + real walks), merged into graph.json
+        from slipsole_tools import detector_bench
+
+        kw = ["--slips", "20", "--normal", "100"] if a.quick else []
+        detector_bench.main([*kw, "--out", str(out), "--workers", str(a.workers)])
     if a.only in (None, "bags"):
         b = bench_bags_section(5.0 if a.quick else 60.0)
         (out / "bags.json").write_text(json.dumps(b, indent=2, default=float))

@@ -40,9 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
+from slipsole_common import schema
 from slipsole_detector.detector import (
     DetectorConfig,
     SlipDetector,
+    SoleGeometry,
     quaternion_pitch_array,
 )
 from slipsole_valves.controller import ControllerConfig
@@ -224,6 +226,15 @@ def recording_spec(rec: Recording, folder: Path, overrides: dict | None = None) 
 
 
 # ------------------------------------------------------------------ the cores over a bag
+def detector_config(spec: I.RecordingSpec) -> DetectorConfig:
+    """The detector as the recording's sole would be configured: the wearer's mass and the
+    IMU's declared position in sole_link (``mounting.lever_arm``, or ``mounting.relocate``
+    where the IMU was moved), the lever arm of the rolling compensation; the rest default."""
+    pos = spec.mounting.relocate if spec.mounting.relocate is not None else spec.mounting.lever_arm
+    geo = SoleGeometry(imu_x=float(pos[0]), imu_z=float(pos[2]))
+    return DetectorConfig(body_mass=spec.load.body_mass, geometry=geo)
+
+
 def detector_inputs(streams: dict, dcfg: DetectorConfig) -> dict:
     """The arrays ``evaluate_streams`` feeds ``SlipDetector.run`` (same selection and order)."""
     imu, ws = streams["imu"], streams["wall_strain"]
@@ -400,7 +411,7 @@ def step_rows(stances, trace, inputs, commands, load_cop, weight, pivots) -> lis
         for k in ("heel", "forefoot")
         if pivots.get(k)
     }
-    vel, ax = trace["velocity"], trace["accel_x"]
+    vel, ax = trace["imu_velocity"], trace["accel_x"]  # the IMU's, as the old detector's v
     reset = vel == 0.0  # the detector restarts v (stance onset, zero-velocity update)
     rows = []
     for k, s in enumerate(stances):
@@ -507,9 +518,18 @@ def _summ(x) -> dict | None:
 
 
 def evaluate_recording(
-    rec: Recording, folder: Path, work: Path, variant: str = "baseline", *, keep_bag: bool = False
+    rec: Recording,
+    folder: Path,
+    work: Path,
+    variant: str = "baseline",
+    *,
+    keep_bag: bool = False,
+    detector: dict | None = None,
 ) -> dict | None:
-    """Import one recording (one variant) as a bag, run the cores, tabulate per step."""
+    """Import one recording (one variant) as a bag, run the cores, tabulate per step.
+
+    ``detector``: overrides of the detector's configuration (a partial, nested or dotted
+    mapping, ``schema.overlay``), e.g. ``{"policy": {"fire_speed": 0.8}}`` for a sweep."""
     ov = variant_overrides(variant, rec)
     if ov is None:
         return None
@@ -521,7 +541,9 @@ def evaluate_recording(
     imp = I.import_recording(folder / rec.file, bag, spec)
     t1 = time.perf_counter()
     mass = spec.load.body_mass
-    dcfg = DetectorConfig(body_mass=mass)
+    dcfg = detector_config(spec)
+    if detector:
+        dcfg = schema.validate(schema.overlay(dcfg, detector))
     ccfg = ControllerConfig(body_mass=mass)
     cores = run_cores(bag, dcfg, ccfg)
     t2 = time.perf_counter()
@@ -933,7 +955,8 @@ def _steps_figure(plt, path, name, r, tr, first=4, count=3):
     ax[0].plot(tt, trace["accel_x"][m], lw=0.8, label="a_x (floor frame, the detector's)")
     ax[0].axhline(0.5, color="k", ls=":", lw=0.7, label="accel threshold 0.5 m/s^2")
     ax[0].set(ylabel="m/s^2", ylim=(-25, 25))
-    ax[1].plot(tt, trace["velocity"][m], lw=1.0, label="detector velocity estimate v")
+    ax[1].plot(tt, trace["imu_velocity"][m], lw=1.0, label="IMU velocity (detector's integral)")
+    ax[1].plot(tt, trace["velocity"][m], lw=1.0, label="contact-point velocity v_c (detector)")
     for k, col in (("heel", "C2"), ("forefoot", "C3")):
         if tr["pivots"].get(k):
             vr, _ = rolling_kinematics(t, x["gyr"], pitch, tr["pivots"][k])
@@ -1061,7 +1084,7 @@ def _rolling_figure(plt, path, traces):
     for s in stances:
         m = (t >= s.ic) & (t <= s.tc)
         f = (t[m] - s.ic) / (s.tc - s.ic)
-        V.append(np.interp(grid, f, trace["velocity"][m]))
+        V.append(np.interp(grid, f, trace["imu_velocity"][m]))
         roll = np.zeros(m.sum())
         tm = t[m]
         if "heel" in vr:
