@@ -20,7 +20,11 @@ EXCLUDE = ["--exclude", "^/(rosout|parameter_events)$"]
 
 
 def write_scenario(name, text):
+    """The bag's scenario file: kept as it is when it exists (the bags' scenarios are their own
+    record: re-recording replays the same slip through the current nodes), else written."""
     f = OUT / "scenarios" / f"{name}.yaml"
+    if f.exists():
+        return f
     f.parent.mkdir(parents=True, exist_ok=True)
     f.write_text(text)
     return f
