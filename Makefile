@@ -119,8 +119,8 @@ $(INSTALL_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 	find build install -xtype l -delete  # links left dangling by removed sources
 	mv $@.started $@
 
-# test: the test suite against the built workspace.
-test: $(INSTALL_STAMP)
+# test: the linters (make lint), then the test suite against the built workspace.
+test: $(INSTALL_STAMP) lint
 	$(ENV) && ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST pytest -q $(TESTS) $(PYTEST_ARGS)
 
 # test-fast: no test that starts processes (system), no long test (slow): under a minute.

@@ -496,8 +496,8 @@ def stopping_time_and_distance(t, velocity, t_ref, v_stop=0.01, hold=0.02):
         inner = starts > i_ref
         fresh[inner] = ~below[starts[inner] - 1]
         starts = starts[fresh]
-    for k in starts:
-        k = int(k)
+    for k_start in starts:
+        k = int(k_start)
         if k >= 1 and not below[k - 1]:
             tc = max(tr, _crossing(t, speed, k - 1, level=vs))
         else:

@@ -279,9 +279,10 @@ class ValveController:
         self._fault = False  # SAFE by the watchdog
         self._recovery_left = 0
         self._phase = _READY
-        self._watch_ref = None  # node time of the last accepted slip state (or the first one)
-        self._last_stamp = None  # last accepted slip state stamp
-        self._last_valve_stamp = None
+        # node time of the last accepted slip state (or the first one)
+        self._watch_ref: float | None = None
+        self._last_stamp: float | None = None  # last accepted slip state stamp
+        self._last_valve_stamp: float | None = None
         self._sequence = 0
         # firing latch
         self._fire_now = None
@@ -293,21 +294,22 @@ class ValveController:
         # observations
         self._valve_open = [False] * N_BLADDERS  # as last commanded by us
         self._bladder_empty = [False] * N_BLADDERS  # as last reported by the firmware
-        self._applied_sequence = None
+        self._applied_sequence: int | None = None
         self._last_now = None
         # counters
         self.accepted = 0
         self.firings = 0
         self.commands = 0
         self.faults = 0
-        self.rejections = {}
+        self.rejections: dict[str, int] = {}
         self.before_clock = {"slip_state": 0, "valve_state": 0}  # inputs before any clock
         self.last_rejection = ""
         self.last_rejection_detail = ""
         self._last_rejection_now = None
-        self._outcome = "nothing processed yet"  # or a state (int): 'accepted; <state>'
+        self._outcome: str | int = "nothing processed yet"  # or a state (int): 'accepted; <state>'
         self._rejected_count = 0
-        self.events = []  # (now_s, text) of state changes, newest last, bounded
+        # (now_s, text) of state changes, newest last, bounded
+        self.events: list[tuple[float, str]] = []
 
     # ------------------------------------------------------------ state
     @property
@@ -522,7 +524,8 @@ class ValveController:
             stamp_s, valve_open, open_fraction, bladder_empty, pressure, now_s
         )
         if bad is not None:
-            return self._reject(*bad, now_s)
+            reason, detail = bad
+            return self._reject(reason, detail, now_s)
         self._last_valve_stamp = float(stamp_s)
         self._applied_sequence = int(last_sequence)
         self._bladder_empty = [bool(x) for x in bladder_empty]
