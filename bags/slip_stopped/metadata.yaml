@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 6255211073
+    nanoseconds: 21759775816
   starting_time:
-    nanoseconds_since_epoch: 1797203184734126509
-  message_count: 7110
+    nanoseconds_since_epoch: 1797460502795593694
+  message_count: 7138
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -42,38 +42,74 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 64
+    message_count: 109
+  - topic_metadata:
+      name: /valve_command
+      type: slipsole_msgs/msg/ValveCommand
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_131e838ad70ff36c0a4998331cba6023c5cf81600de8ffaeca6bc76a34da4c93
+    message_count: 1
+  - topic_metadata:
+      name: /valve_controller/state
+      type: slipsole_msgs/msg/ValveState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_ff193d47f5b50f39f1d3408d3ddb0456ede2d862a15c8b48a12970e6b5e27155
+    message_count: 632
+  - topic_metadata:
+      name: /slip_state
+      type: slipsole_msgs/msg/SlipState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_79b1309b12933e97944bfae7221b1bc46a948caac58e0cee0f505e8b6b3ed530
+    message_count: 632
   - topic_metadata:
       name: /friction_impulse
       type: slipsole_msgs/msg/FrictionImpulseReport
@@ -118,72 +154,6 @@ rosbag2_bagfile_information:
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_44463e5a1487d86336b56bdc6d66dc3dad91eb05147ac1917b5d03f8778cb6b5
     message_count: 2
-  - topic_metadata:
-      name: /slip_state
-      type: slipsole_msgs/msg/SlipState
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_79b1309b12933e97944bfae7221b1bc46a948caac58e0cee0f505e8b6b3ed530
-    message_count: 632
-  - topic_metadata:
-      name: /valve_command
-      type: slipsole_msgs/msg/ValveCommand
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_131e838ad70ff36c0a4998331cba6023c5cf81600de8ffaeca6bc76a34da4c93
-    message_count: 2
-  - topic_metadata:
-      name: /valve_controller/state
-      type: slipsole_msgs/msg/ValveState
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_ff193d47f5b50f39f1d3408d3ddb0456ede2d862a15c8b48a12970e6b5e27155
-    message_count: 632
   - topic_metadata:
       name: /bladder_0/pressure
       type: sensor_msgs/msg/FluidPressure
@@ -403,7 +373,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_ff193d47f5b50f39f1d3408d3ddb0456ede2d862a15c8b48a12970e6b5e27155
-    message_count: 88
+    message_count: 72
   - topic_metadata:
       name: /wall_strain
       type: slipsole_msgs/msg/WallStrain
@@ -433,10 +403,10 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797203184734126509
+      nanoseconds_since_epoch: 1797460502795593694
     duration:
-      nanoseconds: 6255211073
-    message_count: 7110
+      nanoseconds: 21759775816
+    message_count: 7138
   custom_data:
     slipsole_bags.state: closed
   ros_distro: jazzy
