@@ -210,7 +210,9 @@ class Report:
     # -- where they apply
     refit_dt: float | None = None  # the named effect was refitted with this step
     confounded_with: list | None = None  # candidates that explain as well
-    closest_candidate: str | None = None  # unexplained: the best candidate
+    # the best candidate with evidence, not named: unexplained (it leaves a gap), or
+    # no_discrepancy (nothing above the floor to explain)
+    closest_candidate: str | None = None
     holdout_noise_floor: dict | None = None  # held-out runs given: theirs
     holdout_measurement_floor: dict | None = None
     holdout_ratio_measurement_floor: dict | None = None

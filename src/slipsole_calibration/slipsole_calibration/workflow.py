@@ -213,6 +213,15 @@ def _select(
     if not ranked:
         return sel
     best = ranked[0]
+    if quiet:
+        # naming needs a discrepancy: a better BIC with every channel and phase within its
+        # floor (a gain error of a few per cent, a model error) is a candidate, not a finding
+        report.closest_candidate = best["key"]
+        report.warnings.append(
+            f"{best['key']} lowers the BIC by {-best['delta_bic']:.1f} but no channel or phase "
+            f"of the baseline is above its floor: reported as a candidate, not named"
+        )
+        return sel
     if not best["explains"]:
         # polish the best before judging it: more evaluations from its solution
         pol = polish(prob, best, base, opts)
@@ -224,7 +233,7 @@ def _select(
     if best["explains"]:
         sel.chosen = [best]
         sel.verdict = "explained"
-    elif opts.max_effects >= 2 and not quiet:
+    elif opts.max_effects >= 2:
         pc = _second_effect(pool, prob, best, ranked, base, opts, t_start)
         sel.candidates += pc
         if pc and pc[0]["explains"] and pc[0]["bic"] < best["bic"] - opts.min_delta_bic:
