@@ -447,3 +447,17 @@ def test_bad_pitch_and_seed_are_refused():
         SensorBank(SensorSuite(), SoleParams(), pitch="up")
     with pytest.raises(ParameterError, match="seed"):
         SensorBank(SensorSuite(), SoleParams(), seed=-1)
+
+
+def test_rig_sensor_override_keeps_it_enabled():
+    # docs/sensors.md's form: a rig's plate at another rate stays enabled unless told not to
+    from slipsole_sim.scenarios import scenario_from_dict
+
+    def plate(sensors):
+        doc = {"scenario": {"type": "drop_test", "duration": 0.1, "sensors": sensors}}
+        return sensor_suite_from_dict(scenario_from_dict(doc, "t").sensors).force_plate
+
+    p = plate({"force_plate": {"rate": 2000.0}})
+    assert p.enabled and p.rate == 2000.0
+    assert plate({}).enabled
+    assert not plate({"force_plate": {"rate": 2000.0, "enabled": False}}).enabled

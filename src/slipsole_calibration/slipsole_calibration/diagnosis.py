@@ -9,7 +9,14 @@ import math
 
 import numpy as np
 
-from .measured import MeasuredRun, MeasuredRunError
+from .measured import (
+    DEFAULT_TOPICS,
+    MeasuredRun,
+    MeasuredRunError,
+    channel_known,
+    field_hint,
+    sensor_fields,
+)
 from .phases import PHASES
 from .report import Diagnosis
 from .run_model import RunModel
@@ -50,11 +57,12 @@ def diagnose(run: MeasuredRun, model: RunModel | None, pred: dict | None = None)
     out = []
     sc_type = run.scenario_doc.get("scenario", {}).get("type")
     m = run.measurement
+    out += _unknown_names(run)
     present = {n for n, c in run.channels.items() if len(c) > 0}
     required = m.get("channels")
     if required:
         for ch in required:
-            if ch not in present:
+            if ch not in present and channel_known(ch):
                 out.append(
                     Diagnosis(
                         "missing_channel",
@@ -118,7 +126,7 @@ def diagnose(run: MeasuredRun, model: RunModel | None, pred: dict | None = None)
                     n,
                     f"{n} varies over {rng_y:.4g} ({rng_y / sig:.0f} x its noise) "
                     f"where the scenario's {model.scenario.type} set-up has no "
-                    f"signal: wrong rig or scenario file?",
+                    f"signal: wrong rig or scenario file?" + likely_cause(model, n, pred),
                 )
             )
             continue
@@ -129,7 +137,7 @@ def diagnose(run: MeasuredRun, model: RunModel | None, pred: dict | None = None)
                     n,
                     f"{n} is flat (noise only) where the scenario's "
                     f"{model.scenario.type} set-up varies over {rng_s:.4g}: "
-                    f"wrong rig or scenario file?",
+                    f"wrong rig or scenario file?" + likely_cause(model, n, pred),
                 )
             )
             continue
@@ -191,6 +199,109 @@ def diagnose(run: MeasuredRun, model: RunModel | None, pred: dict | None = None)
     return out
 
 
+# unit slips a lab makes, as (factor the data are off by, what it would mean); the units
+# check covers the 200-5000x band (kPa as Pa, kN as N) on its own
+_UNIT_SLIPS = {
+    "N": ((4.4482216152605, "recorded in lbf"),),
+    "Pa": ((1e5, "recorded in bar"), (6894.757, "recorded in psi"), (100.0, "recorded in hPa")),
+    "m/s^2": ((9.80665, "recorded in g"),),
+    "rad/s": ((180 / math.pi, "recorded in deg/s"),),
+    "rad": ((180 / math.pi, "recorded in deg"),),
+}
+
+
+def likely_cause(model: RunModel, n: str, pred: dict) -> str:
+    """ " Likely cause: ..." for a wrong_rig diagnosis of channel ``n`` where one transform
+    of the data matches the model: gauge for absolute pressure, a flipped sign, another axis
+    of the same sensor, a unit (a factor); "" when none fits.
+
+    A transform fits when, after a constant offset, the data match the model to within 15 %
+    of the model's range (and 3x better than untransformed)."""
+    y = model.meas[n]
+    c = model.channels_by_name[n]
+    s = pred[n]
+    p_atm = float(model.setup.params.air.atmospheric_pressure)
+
+    def misfit(yy, ss, offset=True):
+        # rms difference over the model's range, a constant offset (a bias) removed unless
+        # the level is what is tested (gauge vs absolute)
+        if len(yy) != len(ss) or len(yy) < 10:
+            return math.inf
+        r = yy - ss
+        if offset:
+            r = r - np.median(r)
+        span = float(np.percentile(ss, 99.5) - np.percentile(ss, 0.5))
+        return float(np.sqrt(np.mean(r * r))) / max(span, 3.0 * model.sigma[n], 1e-12)
+
+    tries = [(-y, s, "the sign is flipped (the sensor's axis points the other way)", True)]
+    if c.sensor == "pressure":
+        gauge = f"gauge pressure recorded where the channel is absolute (add {p_atm:g} Pa)"
+        tries.append((y + p_atm, s, gauge, False))
+        tries.append((y - p_atm, s, "absolute pressure recorded where gauge was expected", False))
+    for k, what in _UNIT_SLIPS.get(c.unit, ()):
+        tries.append((y * k, s, f"{what} (a factor {1 / k:.4g}), the file says {c.unit!r}", True))
+    for other in model.names:
+        o = model.channels_by_name[other]
+        if other != n and o.sensor == c.sensor and len(pred[other]) == len(y):
+            tries.append((y, pred[other], f"{n} holds {other}'s signal: axes swapped?", True))
+            tries.append((-y, pred[other], f"{n} holds {other}'s signal, sign flipped", True))
+    # the data as they are, judged the same way (a level transform against the level too)
+    base = {True: misfit(y, s, True), False: misfit(y, s, False)}
+    best = (math.inf, "")
+    for yy, ss, what, off in tries:
+        e = misfit(yy, ss, off)
+        if e < best[0] and e < base[off] / 3.0:
+            best = (e, what)
+    if best[0] < 0.15:
+        return f" Likely cause: {best[1]}."
+    return ""
+
+
+def _unknown_names(run: MeasuredRun) -> list:
+    """Columns the reader could not use and channel names in ``measurement:`` that name no
+    channel: each a diagnosis naming it (a lab's data must not be judged without them)."""
+    out = []
+    for sensor, col, fname in run.rejected:
+        hint = field_hint(sensor, col)
+        out.append(
+            Diagnosis(
+                "unknown_column",
+                f"{sensor}.{col}",
+                f"{fname}: column {col!r} is not a field of {sensor} (its fields: "
+                f"{', '.join(sensor_fields(sensor))})"
+                + (f"; rename it {hint!r}" if hint else "")
+                + " (docs/measured-runs.md)",
+            )
+        )
+    m = run.measurement
+    for key in ("channels", "noise_floor"):
+        names = m.get(key) or []
+        for name in names:
+            if not channel_known(name):
+                sensor, _, col = str(name).partition(".")
+                hint = field_hint(sensor, col) if col else None
+                out.append(
+                    Diagnosis(
+                        "unknown_channel",
+                        str(name),
+                        f"measurement.{key} names {name!r}, which is not a channel "
+                        f"(<sensor>.<field>, docs/measured-runs.md)"
+                        + (f"; did you mean '{sensor}.{hint}'?" if hint else ""),
+                    )
+                )
+    for name in m.get("topics") or {}:
+        if name not in DEFAULT_TOPICS:
+            out.append(
+                Diagnosis(
+                    "unknown_channel",
+                    str(name),
+                    f"measurement.topics names {name!r}, not a sensor; known: "
+                    f"{', '.join(DEFAULT_TOPICS)}",
+                )
+            )
+    return out
+
+
 def _longest_run(mask):
     best = cur = 0
     for v in mask:
@@ -224,7 +335,8 @@ def match_check(model: RunModel, pred: dict, opts) -> list:
                     n,
                     f"{n} varies over {rng_y:.4g}, the scenario's "
                     f"{model.scenario.type} set-up over {rng_s:.4g} (ratio "
-                    f"{rng_y / rng_s:.3g}): wrong rig or scenario file?",
+                    f"{rng_y / rng_s:.3g}): wrong rig or scenario file?"
+                    + likely_cause(model, n, pred),
                 )
             )
             continue
@@ -251,7 +363,8 @@ def match_check(model: RunModel, pred: dict, opts) -> list:
                             n,
                             f"{n} reads {ly:.4g} {what} where the scenario's "
                             f"{model.scenario.type} set-up gives {ls:.4g} "
-                            f"(ratio {r:.3g}): wrong rig or scenario file?",
+                            f"(ratio {r:.3g}): wrong rig or scenario file?"
+                            + likely_cause(model, n, pred),
                         )
                     )
                     break

@@ -132,6 +132,8 @@ class MeasuredRun:
     format: str = ""
     time_zero: float = 0.0  # stamp (s, recording clock) of scenario t = 0
     notes: list = field(default_factory=list)  # what the reader did or noticed
+    # columns the reader could not use: [(sensor, column, file)], a bad input (``diagnosis``)
+    rejected: list = field(default_factory=list)
 
     @property
     def measurement(self) -> dict:
@@ -210,6 +212,35 @@ def _expected_unit(sensor: str, fld: str) -> str | None:
     return spec[1] if spec else None
 
 
+def sensor_fields(sensor: str) -> tuple:
+    """The field names of a sensor's channels (strain: the pattern), () if unknown."""
+    if sensor == "strain":
+        return ("wall<i>_axial", "wall<i>_shear")
+    spec = SENSOR_FIELDS.get(sensor)
+    return spec[0] if spec else ()
+
+
+def channel_known(name: str) -> bool:
+    """``<sensor>.<field>`` names a channel the calibration can read."""
+    sensor, _, fld = str(name).partition(".")
+    return bool(fld) and _sensor_known(sensor, fld)
+
+
+def field_hint(sensor: str, column: str) -> str | None:
+    """The field a lab's column name most likely means ('Fz' -> 'force_z'), else None."""
+    c = re.sub(r"[\s_\-]+", "", column.lower())
+    m = re.match(r"^(f|force|m|t|torque|moment|a|acc|accel|g|w|gyro|omega)([xyz])$", c)
+    if m:
+        kind = {"f": "force", "force": "force", "m": "torque", "t": "torque", "torque": "torque"}
+        kind |= {"moment": "torque", "a": "accel", "acc": "accel", "accel": "accel"}
+        kind |= {"g": "gyro", "w": "gyro", "gyro": "gyro", "omega": "gyro"}
+        guess = f"{kind[m.group(1)]}_{m.group(2)}"
+    else:
+        m = re.match(r"^p(?:ressure)?(\d+)$", c)
+        guess = f"p{m.group(1)}" if m else None
+    return guess if guess is not None and _sensor_known(sensor, guess) else None
+
+
 def _sensor_known(sensor: str, fld: str) -> bool:
     if sensor == "strain":
         return re.match(r"^wall\d+_(axial|shear)$", fld) is not None
@@ -238,6 +269,7 @@ def read_csv_run(folder, scenario_path=None) -> MeasuredRun:
     raw = {}
     commands = []
     notes = []
+    rejected = []
     for f in files:
         sensor = f.stem
         if sensor == "valve_commands":
@@ -268,14 +300,16 @@ def read_csv_run(folder, scenario_path=None) -> MeasuredRun:
         stamps, _ = _to_si(data[:, 0], head[0][1] or "s", f"{f}:stamp")
         for j, (fld, unit) in enumerate(head[1:], start=1):
             if not _sensor_known(sensor, fld):
-                notes.append(f"{f.name}: column {fld!r} is not a field of {sensor}, ignored")
+                rejected.append((sensor, fld, f.name))
                 continue
             vals, si = _to_si(data[:, j], unit, f"{f}:{fld}")
             exp = _expected_unit(sensor, fld)
             if si and exp and si != exp:
                 raise MeasuredRunError(f"{f}:{fld}", f"unit {unit!r} is not a unit of {exp}")
             raw[f"{sensor}.{fld}"] = Channel(sensor, fld, exp or si, stamps.copy(), vals)
-    return _finish(doc, raw, commands, str(folder), "csv", notes)
+    run = _finish(doc, raw, commands, str(folder), "csv", notes)
+    run.rejected = rejected
+    return run
 
 
 def _read_valve_csv(f: Path) -> list:

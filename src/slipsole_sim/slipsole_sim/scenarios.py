@@ -441,7 +441,11 @@ def scenario_from_dict(doc: dict, source: str = "<dict>", base_dir: Path | None 
     if not isinstance(sensors, dict):
         raise ParameterError("scenario.sensors", "expected a mapping")
     if typ in RIG_TYPES:  # rigs report through their force plate and load cell too
-        sensors = {"force_plate": {"enabled": True}, "load_cell": {"enabled": True}, **sensors}
+        # an override of one of them (its rate, say) keeps it enabled unless it says otherwise
+        sensors = dict(sensors)
+        for name in ("force_plate", "load_cell"):
+            own = sensors.get(name, {})
+            sensors[name] = {"enabled": True, **own} if isinstance(own, dict) else own
     return Scenario(
         setup.name,
         sc.get("description", ""),
