@@ -229,6 +229,7 @@ def channel_known(name: str) -> bool:
 def field_hint(sensor: str, column: str) -> str | None:
     """The field a lab's column name most likely means ('Fz' -> 'force_z'), else None."""
     c = re.sub(r"[\s_\-]+", "", column.lower())
+    guess: str | None = None
     m = re.match(r"^(f|force|m|t|torque|moment|a|acc|accel|g|w|gyro|omega)([xyz])$", c)
     if m:
         kind = {"f": "force", "force": "force", "m": "torque", "t": "torque", "torque": "torque"}
