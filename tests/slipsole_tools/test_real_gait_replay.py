@@ -25,7 +25,9 @@ def test_the_live_graph_replays_an_imported_bag_as_evaluate_does(ros_domain, tmp
     bag = tmp_path / "bag"
     I.import_recording(tmp_path / "slice.csv", bag, E.recording_spec(rec, FIXTURE))
     off = evaluate_bag(bag, None, mass=70.0, figure=False)
-    assert off["detection_time_s"] is not None and off["actuation_command_s"] is not None
+    # the redesigned detector (issue 9) fires on none of these normal strides (the earlier one
+    # fired on every one): offline nothing fires, and the live graph must agree
+    assert off["actuation_command_s"] is None
     sim = ["-p", "use_sim_time:=true", "-p", "body_mass:=70.0"]
     det = NodeProcess("slipsole_detector", "slip_detector", log_dir=tmp_path, ros_args=sim)
     # what is compared is the decisions on the bag's data, not the controller's timing
@@ -83,14 +85,14 @@ def test_the_live_graph_replays_an_imported_bag_as_evaluate_does(ros_domain, tmp
             # 90-100 % received with other test suites running); the times below need the
             # samples around the first detection
             assert len(states) >= 0.8 * off["samples"]["imu"]
-            live_det = min(
+            declared = [
                 s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states if s.slipping
-            )
-            opens = [c for c in cmds if c.open]
-            assert opens, "the live controller fired, as offline"
-            live_cmd = opens[0].header.stamp.sec + opens[0].header.stamp.nanosec * 1e-9
-            assert live_det == pytest.approx(off["detection_time_s"], abs=PERIOD)
-            assert live_cmd == pytest.approx(off["actuation_command_s"], abs=PERIOD)
+            ]
+            if off["detection_time_s"] is None:
+                assert declared == [], "live declared a slide offline did not"
+            else:
+                assert min(declared) == pytest.approx(off["detection_time_s"], abs=PERIOD)
+            assert [c for c in cmds if c.open] == [], "the live controller fired on a walk"
         finally:
             assert det.stop() == 0, det.log()
             assert ctl.stop() == 0, ctl.log()
