@@ -36,6 +36,10 @@ INSTALL_STAMP := install/.stamp
 # `make demo ARGS=...`.
 TESTS ?= tests
 PYTEST_ARGS ?=
+# Two pytest-xdist workers, one per core; each test module runs whole on one worker (its
+# module-scoped fixtures, node processes among them, are set up once), the costliest modules
+# first (tests/conftest.py). `make test XDIST=` runs the suite in one process.
+XDIST ?= -n 2 --dist loadscope
 ARGS ?=
 # Changing this (e.g. to a copying build) needs `make clean` first.
 COLCON_BUILD_ARGS ?= --symlink-install
@@ -121,12 +125,12 @@ $(INSTALL_STAMP): $(VENV_STAMP) $(BUILD_INPUTS)
 
 # test: the linters (make lint), then the test suite against the built workspace.
 test: $(INSTALL_STAMP) lint
-	$(ENV) && ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST pytest -q $(TESTS) $(PYTEST_ARGS)
+	$(ENV) && ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST pytest -q $(XDIST) $(TESTS) $(PYTEST_ARGS)
 
 # test-fast: no test that starts processes (system), no long test (slow): under a minute.
 test-fast: $(INSTALL_STAMP)
-	$(ENV) && ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST pytest -q -m "not system and not slow" \
-		$(TESTS) $(PYTEST_ARGS)
+	$(ENV) && ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST pytest -q $(XDIST) \
+		-m "not system and not slow" $(TESTS) $(PYTEST_ARGS)
 
 # lint: one ruff configuration (ruff.toml) over the tree, mypy (mypy.ini) on the cores.
 lint: $(VENV_STAMP)

@@ -79,10 +79,25 @@ def _starts_processes(item) -> bool:
     return False
 
 
+def _weight(item) -> float:
+    """A test's expected cost, for ordering: slow > system > the rest."""
+    if item.get_closest_marker("slow") is not None:
+        return 10.0
+    return 2.0 if item.get_closest_marker("system") is not None else 0.1
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.get_closest_marker("system") is None and _starts_processes(item):
             item.add_marker(pytest.mark.system)
+    # the costliest modules first, each module's tests kept together and in their order (its
+    # module-scoped fixtures are set up once): with `make test`'s two xdist workers
+    # (--dist loadscope) the long modules start at once and the many short tests fill the end
+    module_weight: dict = {}
+    for item in items:
+        module_weight[item.module] = module_weight.get(item.module, 0.0) + _weight(item)
+    first_seen = {m: i for i, m in enumerate(dict.fromkeys(item.module for item in items))}
+    items.sort(key=lambda item: (-module_weight[item.module], first_seen[item.module]))
 
 
 @pytest.fixture(autouse=True)

@@ -9,7 +9,10 @@ fence says otherwise:
 * ``<!-- doc-test: background -->``: the block runs nodes until stopped; it must come up (a
   node logs its first INFO line), still be running then, and stop cleanly on SIGINT;
 * ``<!-- doc-test: skip: REASON -->``: not run here, for the reason given (the suite itself,
-  the benchmark that ``make bench`` runs).
+  the benchmark that ``make bench`` runs);
+* ``<!-- doc-test: covered-by: tests/FILE.py::TEST -->``: a test of the suite runs this block's
+  command exactly as written (it reads it from the doc) and checks what it produces; here the
+  block is checked to be the one that test reads, not run a second time.
 """
 
 import os
@@ -29,7 +32,9 @@ DOCS = [
     *sorted(REPO.glob("src/*/README.md")),
 ]
 FENCE = re.compile(r"^```(sh|bash)[ \t]*\n(.*?)^```", re.S | re.M)
-DIRECTIVE = re.compile(r"<!--\s*doc-test:\s*(background|skip:\s*(.+?))\s*-->\s*$")
+DIRECTIVE = re.compile(
+    r"<!--\s*doc-test:\s*(background|skip:\s*(.+?)|covered-by:\s*(\S+?))\s*-->\s*$"
+)
 STARTUP_S = 180.0  # until a node logs that it is up (imports take long on a loaded machine)
 TIMEOUT_S = 900.0
 
@@ -41,8 +46,14 @@ def _blocks():
             line = text.count("\n", 0, m.start()) + 1
             before = text[: m.start()].rstrip("\n").rsplit("\n", 1)[-1]
             d = DIRECTIVE.search(before)
-            mode = "run" if d is None else ("background" if d.group(1) == "background" else "skip")
-            reason = d.group(2) if d is not None and mode == "skip" else None
+            if d is None:
+                mode, reason = "run", None
+            elif d.group(1) == "background":
+                mode, reason = "background", None
+            elif d.group(3) is not None:
+                mode, reason = "covered", d.group(3)
+            else:
+                mode, reason = "skip", d.group(2)
             yield pytest.param(m.group(2), mode, reason, id=f"{doc.relative_to(REPO)}:{line}")
 
 
@@ -54,6 +65,20 @@ def test_the_docs_show_commands_and_skip_few():
     skipped = [p for p in BLOCKS if p.values[1] == "skip"]
     assert len(skipped) <= 3, [p.id for p in skipped]
     assert all(p.values[2] for p in skipped)  # each with its reason
+
+
+def _covered_by(script: str, nodeid: str) -> None:
+    """The block is a test's: that test exists and reads the block's command from the docs."""
+    path, _, name = nodeid.partition("::")
+    source = (REPO / path).read_text()
+    assert re.search(rf"^def {re.escape(name)}\(", source, re.M), f"{nodeid}: no such test"
+    body = source.split(f"def {name}(", 1)[1].split("\ndef ", 1)[0]
+    commands = [x for x in script.splitlines() if x.strip() and not x.startswith(". scripts")]
+    assert commands, script
+    for command in commands:
+        # the test names the command by a prefix of it (documented("...")) and runs it
+        prefixes = re.findall(r'documented\("([^"]+)"', body)
+        assert any(command.startswith(p) for p in prefixes), (nodeid, command, prefixes)
 
 
 def _run(script, mode):
@@ -111,7 +136,12 @@ def _run(script, mode):
 @pytest.mark.system
 @pytest.mark.slow
 @pytest.mark.parametrize("script, mode, reason", BLOCKS)
-def test_doc_command_runs_as_written(script, mode, reason):
+def test_doc_command_runs_as_written(script, mode, reason, ros_domain):
+    # ros_domain: the block's nodes run in this test's own ROS_DOMAIN_ID (the block inherits
+    # os.environ), never in another test's
     if mode == "skip":
         pytest.skip(reason)
+    if mode == "covered":
+        _covered_by(script, reason)
+        return
     _run(script, mode)

@@ -18,7 +18,7 @@ from slipsole_msgs.msg import SlipState, ValveCommand, ValveState
 from slipsole_sim.scenarios import load_scenario, package_share
 from slipsole_tools import demo, film_answer
 
-pytestmark = pytest.mark.system
+pytestmark = [pytest.mark.system, pytest.mark.slow]  # every test here runs 10-45 s
 SIM = ["-p", "use_sim_time:=true"]
 DEMO = package_share("scenarios", "demo_heel_slip.yaml")
 

@@ -408,10 +408,12 @@ def run(
     faults=(),
     floors=FLOORS,
     startup_timeout: float = 60.0,
+    fault_timeout: float = 20.0,
 ) -> dict:
     """Start the graph in ``work`` (logs, bags), walk ``duration`` s, then kill and restart
     the nodes named in ``faults`` (FAULT_ORDER names) in turn, measure, stop; the report.
-    With faults the left foot's figures include the restarts."""
+    With faults the left foot's figures include the restarts; ``fault_timeout`` bounds each
+    wait of the fault phase (a wait that times out is recorded as None)."""
     from slipsole_valves.controller import ControllerConfig
 
     work = Path(work)
@@ -473,7 +475,7 @@ def run(
         report["walked_wall_s"] = t1 - t0
         if faults:
             probe.measuring = False
-            report["faults"] = fault_phase(probe, procs, faults)
+            report["faults"] = fault_phase(probe, procs, faults, fault_timeout)
         # end: the plants first (their run summaries), then the rest
         for f in FEET:
             procs[f"{f}/sole_plant"].interrupt()
