@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import array
 import math
+import os
 import signal
 import sys
 import threading
@@ -257,6 +258,25 @@ def stop_on_signals() -> StopRequest:
     return stop
 
 
+EXECUTOR_ENV = "SLIPSOLE_EXECUTOR"
+EXECUTORS = ("events", "single")
+
+
+def make_executor(kind: str | None = None, context=None):
+    """The executor the nodes spin in: ``single`` (SingleThreadedExecutor, the default) or
+    ``events`` (rclpy's experimental EventsExecutor: about a third of the CPU per message,
+    measured here, but it runs callbacks of different topics in another order, which two node
+    tests show: docs/graph.md); ``kind`` None reads $SLIPSOLE_EXECUTOR."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or "single"
+    if kind not in EXECUTORS:
+        raise ValueError(f"{EXECUTOR_ENV}={kind!r}: one of {', '.join(EXECUTORS)}")
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    from rclpy.experimental import EventsExecutor
+
+    return EventsExecutor(context=context)
+
+
 def run_node(factory, argv=None, name="node", config_errors=()) -> int:
     """rclpy.init, build the node, spin; SIGINT/SIGTERM end it cleanly with exit code 0.
 
@@ -273,7 +293,7 @@ def run_node(factory, argv=None, name="node", config_errors=()) -> int:
     """
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     node = None
     code = 0
     try:
