@@ -32,7 +32,8 @@ Per IMU sample (issue 9; docs/detector.md):
 9. **Slides, with their direction.** In heel contact a forward slide: v_c rising above its
    running minimum (the touchdown velocity is unknown; the impact's first ``impact_time`` is
    not decided on), or a decelerating one: v_c falling for longer than the impact lasts
-   (the heel landed sliding and is slowing). In forefoot contact a backward slide (push-off):
+   (the heel landed sliding and is slowing); the minimum is that of v_c averaged over
+   ``reference_time``. In forefoot contact a backward slide (push-off):
    v_c falling below its running maximum. A slide is declared (``slipping``) once its speed
    exceeds ``slide_speed``; it ends when its speed falls back below half that, at a rest or
    at the end of stance.
@@ -333,6 +334,16 @@ class FiringPolicy:
     impact_span: float = param(
         0.15, unit="s", lo=0.0, hi=1.0, desc="how long after touchdown an |f| peak is the impact"
     )
+    reference_time: float = param(
+        0.02,
+        unit="s",
+        lo=0.0,
+        hi=0.06,
+        desc="a forward heel slide's speed is counted from the running minimum of the contact "
+        "velocity averaged over this long (the mean reaches back into the impact's last "
+        "samples; a single ringing trough is not taken for the slide's start); 0: the "
+        "instantaneous minimum, as before",
+    )
     decel_accel: float = param(
         1.0,
         unit="m/s^2",
@@ -568,7 +579,8 @@ _N_STATE = _S_RING0 + 2 * _RING
     _C_IMPACT_G,
     _C_IMPACT_SPAN,
     _C_TOE_OFF_COP,
-) = range(43)
+    _C_REF_T,
+) = range(44)
 # Output row, one per IMU sample
 OUTPUT_FIELDS = (
     "stamp",
@@ -660,6 +672,7 @@ def _pack_config(c: DetectorConfig) -> np.ndarray:
             p.impact_g,
             p.impact_span,
             ge.toe_off_cop,
+            p.reference_time,
         ],
         dtype=np.float64,
     )
@@ -719,6 +732,22 @@ def _ring_push_slope(s, t, v, span):
     if n < _RING:
         s[_S_RING_N] = n + 1
     return slope
+
+
+@njit(cache=True)
+def _ring_mean(s, t, span):
+    """Mean of the kept v over the last ``span`` (at least the newest sample); 0 if empty."""
+    i = int(s[_S_RING_I])
+    n = int(s[_S_RING_N])
+    tot = 0.0
+    m = 0
+    for k in range(n):  # newest first
+        j = (i - 1 - k) % _RING
+        if k > 0 and t - s[_S_RING0 + 2 * j] > span:
+            break
+        tot += s[_S_RING0 + 2 * j + 1]
+        m += 1
+    return tot / m if m > 0 else 0.0
 
 
 @njit(cache=True)
@@ -929,6 +958,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     s[_S_CONTACT] = contact
     # 7 contact-point velocity
     a_c = 0.0
+    v_ref = 0.0
     if not stance and dt > 0.0:  # the swing, integrated from the last rest (if recent)
         if math.isfinite(s[_S_TREST]) and stamp - s[_S_TREST] <= c[_C_SWING_T]:
             s[_S_VIMU] += 0.5 * (ax + s[_S_AXPREV]) * dt
@@ -939,6 +969,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_VIMU] += 0.5 * (ax + s[_S_AXPREV]) * dt
         s[_S_VC] = s[_S_VIMU] - v_roll
         a_c = _ring_push_slope(s, stamp, s[_S_VC], c[_C_ACCEL_T])
+        v_ref = _ring_mean(s, stamp, c[_C_REF_T])
         # 8 foot-flat rest
         lim = c[_C_REST_A] if s[_S_NREST] > 0.0 else c[_C_G] * math.sin(c[_C_MAX_ATT])
         wmax = max(abs(wx), abs(wy_c), abs(wz))
@@ -991,8 +1022,8 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             if vc >= 0.0:
                 s[_S_TVMAX] = stamp
         else:
-            if vc < s[_S_VMIN]:
-                s[_S_VMIN] = vc
+            if v_ref < s[_S_VMIN]:
+                s[_S_VMIN] = v_ref
                 s[_S_TVMIN] = stamp
                 s[_S_WMIN] = wy_c
             if vc > s[_S_VMAX]:

@@ -15,6 +15,8 @@ the latencies from the true onset; for normal and recoverable steps the firings 
 steps with the one-sided 95 % Clopper-Pearson upper bound.
 
 ``python -m slipsole_tools.population_eval --steps 2000 --out out/bench/population.json``
+(``--declared-geometry``: the detector told the simulated sole's IMU mounting, as
+real_gait_eval tells it each recording's; by default it keeps its assumed geometry.)
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from slipsole_detector.detector import DetectorConfig, SlipDetector
+from slipsole_detector.detector import DetectorConfig, SlipDetector, SoleGeometry
 from slipsole_sim import gait
 from slipsole_sim.gait import GaitParams
 from slipsole_sim.imu_errors import ImuErrorModel
@@ -198,6 +200,14 @@ def metrics(rows) -> dict:
     return out
 
 
+def declared_geometry_config(gait: GaitParams | None = None) -> DetectorConfig:
+    """The detector configured with the simulated sole's IMU mounting (``foot.imu_x``,
+    ``foot.imu_z``: 45 mm up, on the bladders) instead of its assumed 15 mm, the way
+    real_gait_eval configures it with each recording's declared mounting."""
+    ft = (gait or GaitParams()).foot
+    return DetectorConfig(geometry=SoleGeometry(imu_x=float(ft.imu_x), imu_z=float(ft.imu_z)))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=2000)
@@ -205,19 +215,30 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--ideal-sensors", action="store_true", help="no IMU error model")
     ap.add_argument("--flat-foot", action="store_true", help="gait.foot.rolling = false")
+    ap.add_argument(
+        "--declared-geometry",
+        action="store_true",
+        help="configure the detector with the simulated sole's IMU mounting (foot.imu_x, imu_z)",
+    )
     ap.add_argument("--out", default=None, help="write metrics and rows (JSON) here")
     a = ap.parse_args(argv)
     workers = a.workers or max(1, min(2, os.cpu_count() or 1))
     errors = None if a.ideal_sensors else ImuErrorModel()
     t0 = time.perf_counter()
-    rows = run(a.steps, a.seed, errors=errors, rolling=not a.flat_foot, workers=workers)
+    cfg = declared_geometry_config() if a.declared_geometry else DetectorConfig()
+    rows = run(a.steps, a.seed, config=cfg, errors=errors, rolling=not a.flat_foot, workers=workers)
     m = metrics(rows)
     m.update(
         {
             "seed": a.seed,
             "imu_errors": not a.ideal_sensors,
             "rolling": not a.flat_foot,
-            "detector": "DetectorConfig() defaults, body_mass per step",
+            "detector": (
+                "DetectorConfig(geometry: the sole's declared IMU mounting), body_mass per step"
+                if a.declared_geometry
+                else "DetectorConfig() defaults, body_mass per step"
+            ),
+            "detector_geometry": {"imu_x": cfg.geometry.imu_x, "imu_z": cfg.geometry.imu_z},
             "controller": "ControllerConfig(body_mass) defaults",
             "wall_seconds": time.perf_counter() - t0,
             "workers": workers,
