@@ -316,12 +316,14 @@ class FiringPolicy:
         0.03, unit="s", lo=0.0, hi=0.2, desc="window of the contact point's acceleration"
     )
     impact_time: float = param(
-        0.04,
+        0.06,
         unit="s",
         lo=0.0,
         hi=0.2,
-        desc="no slide is declared until this long after the impact (the impact decelerates "
-        "a shoe IMU at 30-110 m/s^2 in its first 40 ms, docs/real-gait.md)",
+        desc="no slide is declared, and no rest taken, until this long after the impact's last "
+        "|f| above impact_g (the impact decelerates a shoe IMU at 30-110 m/s^2 in its first "
+        "40 ms and rings after, docs/real-gait.md; 60 ms: measured on the real walks and the "
+        "population, docs/detector.md)",
     )
     impact_g: float = param(
         2.0,
@@ -331,18 +333,25 @@ class FiringPolicy:
         desc="|f| above this early in the stance is the impact still ringing: impact_time "
         "counts from its last sample (anchored on the IMU, not on the load's onset)",
     )
+    impact_rolling: bool = param(
+        True,
+        desc="for the slide decision the impact's end is taken on the specific force less what "
+        "the rolling about the contact point explains (alpha x r + omega x (omega x r), from "
+        "the gyro and the geometry): the foot turning onto its forefoot at foot flat swings "
+        "the IMU beyond 2 g ~90 ms after touchdown without an impact; rests keep the raw |f|",
+    )
     impact_span: float = param(
         0.15, unit="s", lo=0.0, hi=1.0, desc="how long after touchdown an |f| peak is the impact"
     )
     reference_time: float = param(
-        0.02,
+        0.01,
         unit="s",
         lo=0.0,
         hi=0.06,
         desc="a forward heel slide's speed is counted from the running minimum of the contact "
         "velocity averaged over this long (the mean reaches back into the impact's last "
         "samples; a single ringing trough is not taken for the slide's start); 0: the "
-        "instantaneous minimum, as before",
+        "instantaneous minimum (20 ms: more real-walk declarations, docs/detector.md)",
     )
     decel_accel: float = param(
         1.0,
@@ -530,9 +539,11 @@ class SlipEstimate:
     _S_REST_HI,  # largest a_x of the rest window
     _S_PUSH,  # 1 once this stance has been on its heel or at rest: forefoot contact is push-off
     _S_TIMPACT,  # the impact's last instant: stance start, or the last |f| above impact_g
-) = range(49)
+    _S_WYPREV,  # the previous sample's pitch rate (bias removed), for the angular acceleration
+    _S_TIMPACT_R,  # the impact's last instant on |f| less the rolling (impact_rolling)
+) = range(51)
 _RING = 64  # (stamp, v_c) pairs of the contact velocity, for its slope
-_S_RING0 = 49
+_S_RING0 = 51
 _N_STATE = _S_RING0 + 2 * _RING
 # Configuration vector (float64)
 (
@@ -580,7 +591,8 @@ _N_STATE = _S_RING0 + 2 * _RING
     _C_IMPACT_SPAN,
     _C_TOE_OFF_COP,
     _C_REF_T,
-) = range(44)
+    _C_IMPACT_ROLL,
+) = range(45)
 # Output row, one per IMU sample
 OUTPUT_FIELDS = (
     "stamp",
@@ -673,6 +685,7 @@ def _pack_config(c: DetectorConfig) -> np.ndarray:
             p.impact_span,
             ge.toe_off_cop,
             p.reference_time,
+            1.0 if p.impact_rolling else 0.0,
         ],
         dtype=np.float64,
     )
@@ -917,6 +930,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_STANCE] = 1.0
             s[_S_TSTANCE] = stamp
             s[_S_TIMPACT] = stamp
+            s[_S_TIMPACT_R] = stamp
             s[_S_PUSH] = 0.0
             s[_S_REST_T] = 0.0
             s[_S_INREST] = 0.0
@@ -940,12 +954,21 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_STANCE] = 0.0
             _end_slip(s)
     stance = s[_S_STANCE] != 0.0
-    if (
-        stance
-        and stamp - s[_S_TSTANCE] <= c[_C_IMPACT_SPAN]
-        and ax_b * ax_b + ay_b * ay_b + az_b * az_b > (c[_C_IMPACT_G] * c[_C_G]) ** 2
-    ):
-        s[_S_TIMPACT] = stamp  # the IMU still rings from the impact
+    if stance and stamp - s[_S_TSTANCE] <= c[_C_IMPACT_SPAN]:
+        g2 = (c[_C_IMPACT_G] * c[_C_G]) ** 2
+        if ax_b * ax_b + ay_b * ay_b + az_b * az_b > g2:
+            s[_S_TIMPACT] = stamp  # the IMU still rings from the impact
+        # the same on what the rolling about the contact point does not explain (alpha x r
+        # + omega x (omega x r), r the IMU from the contact, sagittal): a foot turning onto
+        # its forefoot at foot flat swings the IMU by more than 2 g without an impact
+        alpha = (wy_c - s[_S_WYPREV]) / dt if dt > 0.0 else 0.0
+        rx = c[_C_IMU_X] - (c[_C_HEEL_X] if contact == 0 else c[_C_FORE_X])
+        rz = c[_C_IMU_Z] - (c[_C_HEEL_Z] if contact == 0 else c[_C_FORE_Z])
+        fxi = ax_b - (alpha * rz - wy_c * wy_c * rx)
+        fzi = az_b - (-alpha * rx - wy_c * wy_c * rz)
+        if fxi * fxi + ay_b * ay_b + fzi * fzi > g2:
+            s[_S_TIMPACT_R] = stamp
+    s[_S_WYPREV] = wy_c
     if gap and stance:
         _reset_velocity(s, stamp, v_roll)
     if stance and contact != int(s[_S_CONTACT]):
@@ -1013,7 +1036,8 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     s[_S_AXPREV] = ax
     vc = s[_S_VC]
     # 9 slides, with their direction
-    after_impact = stance and stamp - s[_S_TIMPACT] >= c[_C_IMPACT_T]
+    t_imp = s[_S_TIMPACT_R] if c[_C_IMPACT_ROLL] != 0.0 else s[_S_TIMPACT]
+    after_impact = stance and stamp - t_imp >= c[_C_IMPACT_T]
     absolute = s[_S_ABS] != 0.0
     if stance:
         if absolute:  # onset = the last instant the contact point stood or moved the other way
@@ -1112,7 +1136,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         if kind == 2.0 and not absolute:
             v_proj = u  # decelerating from an unknown speed: only what it has shown
             d_proj = s[_S_DIST]
-        if v_proj >= c[_C_FIRE_V] or d_proj >= c[_C_FIRE_D]:
+        if (v_proj >= c[_C_FIRE_V] or d_proj >= c[_C_FIRE_D]) and not toe_off:
             s[_S_DANGER] = 1.0
     danger = slipping and s[_S_DANGER] != 0.0
     conf = 0.0
