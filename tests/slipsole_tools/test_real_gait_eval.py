@@ -134,15 +134,17 @@ def test_every_recording_is_evaluated_with_json_and_figures(folder_report):
 
 
 # The bar of issue 9, part 3. The old detector fired on 273 of 273 real steps; the redesigned
-# one (contact-point velocity, IMU-anchored impact window, rests, firing policy) fires on 5 of
-# 273 (MS walk 4 of 146, stairs up 1 of 35; docs/detector.md). Still failing, so still a strict
-# xfail: it flips when no real step fires.
+# one (contact-point velocity, IMU-anchored impact window, rests, firing policy) fired on 5 of
+# 273, with the rolling-corrected impact end and no danger at toe off on 3 of 273 (all the MS
+# walk's right foot; docs/detector.md). Still failing, so still a strict xfail: it flips when
+# no real step fires.
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the redesigned detector still fires the valves on 5 of 273 real steps (MS walk: "
-    "attitude error of its right sensor over ~0.1 s foot flats; stairs up: a forefoot pivot "
-    "far from the level-walk geometry); docs/detector.md",
+    reason="the detector still fires the valves on 3 of 273 real steps (MS walk, right "
+    "sensor: its first two steps, where the recording starts mid-walk and the AHRS pitch is "
+    "still ~40 deg off with the foot flat, and one loading phase with a 6-14 m/s^2 forward "
+    "acceleration at a pitch rate below 2 rad/s); docs/detector.md",
 )
 def test_no_valve_firing_on_any_real_recording(folder_report):
     _out, rep = folder_report

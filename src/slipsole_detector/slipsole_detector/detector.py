@@ -30,8 +30,11 @@ Per IMU sample (issue 9; docs/detector.md):
    tilt, g sin(error) is 0.17 m/s^2 per degree) and its mean rate the gyro bias, both used
    until the next rest; v_c = 0 there.
 9. **Slides, with their direction.** In heel contact a forward slide: v_c rising above its
-   running minimum (the touchdown velocity is unknown; the impact's first ``impact_time`` is
-   not decided on), or a decelerating one: v_c falling for longer than the impact lasts
+   running minimum (the touchdown velocity is unknown; nothing is decided on until
+   ``impact_time`` after the impact's last |f| above ``impact_g``, taken on the specific force
+   less what the rolling explains, alpha x r + omega x (omega x r), so that the foot turning
+   onto its forefoot at foot flat is not taken for the impact), or a decelerating one: v_c
+   falling for longer than the impact lasts
    (the heel landed sliding and is slowing); the minimum is that of v_c averaged over
    ``reference_time``. In forefoot contact a backward slide (push-off):
    v_c falling below its running maximum. A slide is declared (``slipping``) once its speed
@@ -40,7 +43,8 @@ Per IMU sample (issue 9; docs/detector.md):
 10. **Firing policy.** A declared slide is *dangerous* when it is projected to reach
     ``fire_speed`` (0.5 m/s) or ``fire_distance`` (10 cm) within ``horizon``: speed + max(0,
     acceleration along it) x horizon, or distance + speed x horizon + acceleration x
-    horizon^2 / 2 (the acceleration is v_c's slope over ``accel_time``). Confidence >= 0.5
+    horizon^2 / 2 (the acceleration is v_c's slope over ``accel_time``); not at toe off (the
+    centre of pressure beyond ``toe_off_cop``: the foot is leaving). Confidence >= 0.5
     only on a dangerous slide, so the valve controller (min_confidence 0.5, plus its load
     and stance interlock) fires on dangerous slides only, never on a recovering micro-slip.
 
@@ -159,7 +163,13 @@ class SoleGeometry:
         "the build or the recording's declared mounting)",
     )
     imu_z: float = param(
-        0.015, unit="m", lo=-0.2, hi=0.3, desc="IMU height above the tread (assumed)"
+        0.045,
+        unit="m",
+        lo=-0.2,
+        hi=0.3,
+        desc="IMU height above the tread: on the 40 mm bladders, as the simulated sole mounts "
+        "it (foot.imu_z; was an assumed 15 mm, which left 3 cm of the heel rocker's lever arm "
+        "uncompensated, docs/detector.md)",
     )
     heel_x: float = param(
         0.02,
