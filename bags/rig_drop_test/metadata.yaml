@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 17400008596
+    nanoseconds: 10849590843
   starting_time:
-    nanoseconds_since_epoch: 1797460575052965422
-  message_count: 10574
+    nanoseconds_since_epoch: 1797996795905771027
+  message_count: 10541
   topics_with_message_count:
   - topic_metadata:
       name: /diagnostics
@@ -42,23 +42,8 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 91
+    message_count: 58
   - topic_metadata:
       name: /friction_impulse
       type: slipsole_msgs/msg/FrictionImpulseReport
@@ -103,50 +88,6 @@ rosbag2_bagfile_information:
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_44463e5a1487d86336b56bdc6d66dc3dad91eb05147ac1917b5d03f8778cb6b5
     message_count: 1
-  - topic_metadata:
-      name: /valve_command
-      type: slipsole_msgs/msg/ValveCommand
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: transient_local
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_131e838ad70ff36c0a4998331cba6023c5cf81600de8ffaeca6bc76a34da4c93
-    message_count: 0
-  - topic_metadata:
-      name: /valve_controller/state
-      type: slipsole_msgs/msg/ValveState
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_ff193d47f5b50f39f1d3408d3ddb0456ede2d862a15c8b48a12970e6b5e27155
-    message_count: 800
   - topic_metadata:
       name: /slip_state
       type: slipsole_msgs/msg/SlipState
@@ -368,6 +309,28 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
     message_count: 800
   - topic_metadata:
+      name: /sole_plant/run_summary
+      type: slipsole_msgs/msg/RunSummary
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_44463e5a1487d86336b56bdc6d66dc3dad91eb05147ac1917b5d03f8778cb6b5
+    message_count: 1
+  - topic_metadata:
       name: /truth
       type: slipsole_msgs/msg/PlantTruth
       serialization_format: cdr
@@ -434,8 +397,8 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_ec0990f480b12cc33162cdcfbd9aa5f89db91cead38d84b34e4606fc675d3902
     message_count: 800
   - topic_metadata:
-      name: /sole_plant/run_summary
-      type: slipsole_msgs/msg/RunSummary
+      name: /valve_command
+      type: slipsole_msgs/msg/ValveCommand
       serialization_format: cdr
       offered_qos_profiles:
       - history: unknown
@@ -453,8 +416,30 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_44463e5a1487d86336b56bdc6d66dc3dad91eb05147ac1917b5d03f8778cb6b5
-    message_count: 1
+      type_description_hash: RIHS01_131e838ad70ff36c0a4998331cba6023c5cf81600de8ffaeca6bc76a34da4c93
+    message_count: 0
+  - topic_metadata:
+      name: /valve_controller/state
+      type: slipsole_msgs/msg/ValveState
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_ff193d47f5b50f39f1d3408d3ddb0456ede2d862a15c8b48a12970e6b5e27155
+    message_count: 800
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -462,10 +447,10 @@ rosbag2_bagfile_information:
   files:
   - path: bag_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797460575052965422
+      nanoseconds_since_epoch: 1797996795905771027
     duration:
-      nanoseconds: 17400008596
-    message_count: 10574
+      nanoseconds: 10849590843
+    message_count: 10541
   custom_data:
     slipsole_bags.state: closed
   ros_distro: jazzy

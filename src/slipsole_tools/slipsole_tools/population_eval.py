@@ -15,8 +15,9 @@ the latencies from the true onset; for normal and recoverable steps the firings 
 steps with the one-sided 95 % Clopper-Pearson upper bound.
 
 ``python -m slipsole_tools.population_eval --steps 2000 --out out/bench/population.json``
-(``--declared-geometry``: the detector told the simulated sole's IMU mounting, as
-real_gait_eval tells it each recording's; by default it keeps its assumed geometry.)
+(``--declared-geometry``: the detector told the simulated sole's IMU mounting from the gait's
+``foot`` section, as real_gait_eval tells it each recording's; the detector's defaults are
+that mounting, so this matters only for a changed foot.)
 """
 
 from __future__ import annotations
@@ -202,7 +203,7 @@ def metrics(rows) -> dict:
 
 def declared_geometry_config(gait: GaitParams | None = None) -> DetectorConfig:
     """The detector configured with the simulated sole's IMU mounting (``foot.imu_x``,
-    ``foot.imu_z``: 45 mm up, on the bladders) instead of its assumed 15 mm, the way
+    ``foot.imu_z``: 45 mm up, on the bladders, the detector's default too), the way
     real_gait_eval configures it with each recording's declared mounting."""
     ft = (gait or GaitParams()).foot
     return DetectorConfig(geometry=SoleGeometry(imu_x=float(ft.imu_x), imu_z=float(ft.imu_z)))
