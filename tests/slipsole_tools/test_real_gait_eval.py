@@ -3,7 +3,7 @@
 The recordings hold no slip: every declared slip is a false alarm. These tests pin the
 structure of the evaluation and that its result does not hinge on the derived load; the bar
 itself (no valve firing on any real recording) is an xfail(strict) test: the redesign of issue 9
-brought the firings from 273 to 5 of 273 steps, not yet to none.
+brought the firings from 273 to 3 of 273 steps, not yet to none.
 """
 
 import json
