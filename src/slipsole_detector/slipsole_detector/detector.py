@@ -827,6 +827,17 @@ def _rolling_velocity(c, contact, wy, pitch):
 
 
 @njit(cache=True)
+def _impact_force(c, contact, ax_b, az_b, wy, alpha):
+    """The specific force (x, z in the IMU's sole-aligned frame) less what the foot turning
+    about its contact point explains: f - (alpha x r + omega x (omega x r)), omega = (0, wy, 0),
+    alpha = (0, alpha, 0), r = IMU - contact in sole_link (sagittal); the impact test's input
+    (``policy.impact_rolling``)."""
+    rx = c[_C_IMU_X] - (c[_C_HEEL_X] if contact == 0 else c[_C_FORE_X])
+    rz = c[_C_IMU_Z] - (c[_C_HEEL_Z] if contact == 0 else c[_C_FORE_Z])
+    return ax_b - (alpha * rz - wy * wy * rx), az_b - (-alpha * rx - wy * wy * rz)
+
+
+@njit(cache=True)
 def _checks(s, c, dt, ax_b, ay_b, az_b, wx, wy, wz):
     """Unit and frame checks (module doc, step 1); latch s[_S_FAULT]."""
     if s[_S_FAULT] != 0.0:
@@ -972,10 +983,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         # + omega x (omega x r), r the IMU from the contact, sagittal): a foot turning onto
         # its forefoot at foot flat swings the IMU by more than 2 g without an impact
         alpha = (wy_c - s[_S_WYPREV]) / dt if dt > 0.0 else 0.0
-        rx = c[_C_IMU_X] - (c[_C_HEEL_X] if contact == 0 else c[_C_FORE_X])
-        rz = c[_C_IMU_Z] - (c[_C_HEEL_Z] if contact == 0 else c[_C_FORE_Z])
-        fxi = ax_b - (alpha * rz - wy_c * wy_c * rx)
-        fzi = az_b - (-alpha * rx - wy_c * wy_c * rz)
+        fxi, fzi = _impact_force(c, contact, ax_b, az_b, wy_c, alpha)
         if fxi * fxi + ay_b * ay_b + fzi * fzi > g2:
             s[_S_TIMPACT_R] = stamp
     s[_S_WYPREV] = wy_c
