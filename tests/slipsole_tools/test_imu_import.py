@@ -351,6 +351,59 @@ def test_evaluate_with_the_ground_wrench_on_a_real_recording(tmp_path):
         assert r["weight"] > 0.3 * 70.0 * 9.80665
 
 
+def test_the_attitude_is_converged_from_the_first_sample_of_a_recording_started_mid_walk():
+    """A recording that starts mid-swing (the foot 45 deg toes down and accelerating forward
+    at up to 6 m/s^2): started from the first 50 ms' gravity reading the AHRS is 34 deg off
+    there and still 4.5 deg at the first foot flat; the converged start (the first 10 s run
+    forward and back first) is within 2 deg at the first sample and 0.4 deg at the first
+    foot flat, as a sole's filter running since power-on would be."""
+    t, acc, gyr, theta = _walk(strides=6, stand=1.0)
+    acc = acc.copy()
+    for k in range(6):  # the swing's forward acceleration: |f| is not g there
+        a = 1.0 + k * 1.1 + 0.25
+        m = (t >= a) & (t < a + 0.4)
+        acc[m, 0] += 6.0 * np.sin(np.pi * (t[m] - a) / 0.4)
+    i0 = round((1.0 + 0.25 + 0.1) * RATE)  # start 0.1 s into the first swing
+    t, acc, gyr, theta = t[i0:], acc[i0:], gyr[i0:], theta[i0:]
+    assert math.degrees(theta[0]) > 40.0
+    flat = (t >= 1.0 + 0.77 + 0.02) & (t < 1.0 + 1.1)  # the first foot flat
+    err = {}
+    for init in ("gravity", "converged"):
+        pitch, _ = I.quaternion_pitch_roll(I.ahrs_quaternions(t, acc, gyr, initial=init))
+        e = np.degrees(np.abs(pitch - theta))
+        err[init] = (e[:20].max(), float(np.median(e[flat])))
+    assert err["gravity"][0] > 20.0 and err["gravity"][1] > 3.0
+    assert err["converged"][0] < 3.0 and err["converged"][1] < 0.6
+    with pytest.raises(I.RecordingError, match="orientation.initial"):
+        I.validate_spec(_spec(orientation={"initial": "last"}))
+
+
+@needs_fixture
+def test_the_ms_walks_attitude_is_converged_at_its_first_foot_flat():
+    """The MS walk's right sensor starts mid-walk: from the first 50 ms' gravity the AHRS
+    pitch was 27, 16, 9 and 4 deg off the accelerometer's tilt at its first four foot flats;
+    converged it is 1.6-1.8 deg off, what the filter is at this sensor's ~0.1 s foot flats
+    throughout the recording (median +1.8 deg)."""
+    rec = next(r for r in E.CATALOGUE if r.name == "ms_right")
+
+    def first_flats(initial):
+        spec = E.recording_spec(rec, FIXTURE, {"orientation": {"initial": initial}})
+        p = I.prepare(FIXTURE / rec.file, spec)
+        pitch, _ = I.quaternion_pitch_roll(p.quat)
+        tilt = np.arctan2(-p.acc[:, 0], np.hypot(p.acc[:, 1], p.acc[:, 2]))
+        out = []
+        for s in p.stances[:4]:
+            m = (p.t >= s.foot_flat) & (p.t <= s.heel_off)
+            out.append(math.degrees(float(np.median(pitch[m] - tilt[m]))))
+        return np.array(out), p.report["ahrs_pitch_error_at_rest_deg"]["median"]
+
+    before, _ = first_flats("gravity")
+    after, median = first_flats("converged")
+    assert before[0] > 20.0 and before[1] > 10.0
+    assert np.all(np.abs(after) < 2.5)
+    assert abs(after[0] - median) < 0.5  # as converged as anywhere later in the recording
+
+
 def _slice(src: Path, dst: Path, n: int) -> Path:
     with open(src) as fh:
         lines = [next(fh) for _ in range(n + 2)]

@@ -64,6 +64,10 @@ GYRO_UNITS = {"rad/s": 1.0, "deg/s": math.pi / 180.0}
 AXES = ("acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z")
 LEVELS = ("none", "start", "foot_flat")
 ORIENTATIONS = ("ahrs", "none")
+# How the AHRS starts: "converged" (run over the first seconds forward and back first, so at
+# the first sample it is as settled as a sole's filter that has run since power-on) or
+# "gravity" (the first 50 ms' gravity reading, wrong when a recording starts mid-walk).
+AHRS_STARTS = ("converged", "gravity")
 STANCE_SOURCES = ("auto", "events", "imu")
 GYRO_FULL_SCALE = 35.0  # rad/s (2000 deg/s, the largest common MEMS range)
 
@@ -101,6 +105,8 @@ class Orientation:
     accel_gate: float = 0.05  # correct only while | |f| - g | < accel_gate g
     gain_rest: float = 10.0  # 1/s, the gain while the gyro is also quiet (foot flat)
     rest_rate: float = 0.35  # rad/s, "quiet" for gain_rest
+    initial: str = "converged"  # converged | gravity (AHRS_STARTS)
+    converge_s: float = 10.0  # s, the stretch run forward and back for the converged start
     sigma_deg: float = 1.0  # roll / pitch standard deviation reported in the covariance
 
 
@@ -219,6 +225,19 @@ def validate_spec(spec: RecordingSpec) -> None:
         raise RecordingError(
             f"unknown orientation.source {spec.orientation.source!r}; "
             f"expected one of {', '.join(ORIENTATIONS)}"
+        )
+    if spec.orientation.initial not in AHRS_STARTS:
+        raise RecordingError(
+            f"unknown orientation.initial {spec.orientation.initial!r}; "
+            f"expected one of {', '.join(AHRS_STARTS)}"
+        )
+    try:
+        conv = float(spec.orientation.converge_s)
+    except (TypeError, ValueError):
+        conv = math.nan
+    if not conv > 0:
+        raise RecordingError(
+            f"orientation.converge_s must be > 0 s, got {spec.orientation.converge_s!r}"
         )
     if spec.stance_source not in STANCE_SOURCES:
         raise RecordingError(
@@ -509,22 +528,47 @@ def ahrs_quaternions(
     accel_gate: float = 0.05,
     gain_rest: float = 10.0,
     rest_rate: float = 0.35,
+    initial: str = "converged",
+    converge_s: float = 10.0,
 ) -> np.ndarray:
     """(n, 4) attitude w, x, y, z (sensor -> gravity-aligned world, yaw unobserved): the gyro
     integrated and pulled toward the accelerometer's gravity with ``gain`` (1/s) while
     | |f| - g | < ``accel_gate`` g, with ``gain_rest`` while also |omega| < ``rest_rate``
     rad/s (a complementary filter of the Mahony kind with stationary detection, as IMU chips
-    run on board). Starts from the first 50 ms' gravity reading."""
+    run on board).
+
+    ``initial``: where the filter starts. ``"gravity"``: from the first 50 ms' gravity
+    reading, which is wrong when the recording starts mid-walk (the foot accelerating and
+    turning: the MS walk's right sensor was 27 deg off at its first foot flat). ``"converged"``
+    (default): the same filter is first run from that reading forward over the first
+    ``converge_s`` seconds and then back over them to the first sample (time reversed, the
+    rates negated: the correction toward gravity is the same either way), and the forward
+    run starts from the attitude that pass ends on. At the first sample the filter has then
+    seen 2 ``converge_s`` of data, as a sole's filter that has run since power-on has; after
+    that it is the plain causal filter."""
     t = np.ascontiguousarray(t, float)
     acc = np.ascontiguousarray(acc, float)
     gyr = np.ascontiguousarray(gyr, float)
+    if initial not in AHRS_STARTS:
+        raise ValueError(f"unknown initial {initial!r}; expected one of {', '.join(AHRS_STARTS)}")
     if len(t) == 0:
         return np.zeros((0, 4))
     k = 1 if len(t) < 2 else min(len(t), max(1, int(0.05 / float(np.median(np.diff(t))))))
     q0 = quaternion_from_gravity(acc[:k].mean(axis=0))
-    return _mahony(
-        t, acc, gyr, q0, float(gain), float(accel_gate), G0, float(gain_rest), float(rest_rate)
-    )
+    args = (float(gain), float(accel_gate), G0, float(gain_rest), float(rest_rate))
+    if initial == "converged" and len(t) > 1:
+        m = int(np.searchsorted(t, t[0] + float(converge_s), side="right"))
+        m = max(2, min(len(t), m))
+        fwd = _mahony(t[:m], acc[:m], gyr[:m], q0, *args)
+        back = _mahony(
+            np.ascontiguousarray(-t[:m][::-1]),
+            np.ascontiguousarray(acc[:m][::-1]),
+            np.ascontiguousarray(-gyr[:m][::-1]),
+            fwd[-1].copy(),
+            *args,
+        )
+        q0 = back[-1].copy()
+    return _mahony(t, acc, gyr, q0, *args)
 
 
 def quaternion_pitch_roll(q) -> tuple[np.ndarray, np.ndarray]:
@@ -726,7 +770,17 @@ def prepare(csv_path, spec: RecordingSpec) -> Prepared:
     quat = None
     if spec.orientation.source == "ahrs":
         o = spec.orientation
-        quat = ahrs_quaternions(t, acc, gyr, o.gain, o.accel_gate, o.gain_rest, o.rest_rate)
+        quat = ahrs_quaternions(
+            t,
+            acc,
+            gyr,
+            o.gain,
+            o.accel_gate,
+            o.gain_rest,
+            o.rest_rate,
+            o.initial,
+            float(o.converge_s),
+        )
         pitch, _roll = quaternion_pitch_roll(quat)
         rest2 = rest_mask(t, acc, gyr)
         if rest2.any():

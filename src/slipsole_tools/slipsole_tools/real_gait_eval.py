@@ -164,6 +164,11 @@ VARIANTS = {
         "AHRS without the rest gain (a plain complementary filter, 1/s)",
         {"orientation": {"gain_rest": 1.0}},
     ),
+    "ahrs_gravity_start": (
+        "AHRS started from the first 50 ms' gravity reading, not converged (a recording that "
+        "starts mid-walk: the MS walk's right sensor 27 deg off at its first foot flat)",
+        {"orientation": {"initial": "gravity"}},
+    ),
     "rate_1khz": (
         "resampled to 1 kHz (linear), the rate the detector was tuned at",
         {"recording": {"resample_hz": 1000.0}},
