@@ -193,3 +193,41 @@ def test_no_dangerous_slide_is_declared_at_toe_off():
     assert (late["slipping"][127:] > 0.5).all()  # the slide goes on ...
     assert not (late["dangerous"] > 0.5).any()  # ... but is not dangerous at toe off
     assert (late["confidence"] < 0.5).all()
+
+
+def turning_stance(turn_rate=None, peak=8.0, T=0.25):
+    """Still on the heel bladder (CoP 0.125: heel contact) until 0.15 s (a rest at sample 83),
+    then the loaded foot turns about the vertical through its forefoot (heel raised, as the
+    MS walk's right foot at a turn of the walk): w_z = peak sin(pi u) over T, the IMU
+    r = (imu_x - forefoot_x, 0) = (-0.085, 0) m from the pivot. Its specific force is
+    omega x (omega x r) + alpha x r + g = (0.085 w_z^2, -0.085 dw_z/dt, g): a forward
+    centripetal acceleration the sagittal detector integrates as a forward speed."""
+    cfg = DetectorConfig()
+    if turn_rate is not None:
+        cfg.policy.turn_rate = turn_rate
+    geo = cfg.geometry
+    rx = geo.imu_x - geo.forefoot_x
+    n = 512
+    t = np.arange(n) * DT
+    u = np.clip((t - 0.15) / T, 0.0, 1.0)
+    wz = peak * np.sin(np.pi * u)
+    dwz = peak * np.pi / T * np.cos(np.pi * u) * ((u > 0) & (u < 1))
+    f = np.column_stack([-rx * wz**2, rx * dwz, np.full(n, G)])
+    gyr = np.column_stack([np.zeros(n), np.zeros(n), wz])
+    return SlipDetector(cfg).run(t, f, gyr, np.zeros(n), t, bladder_strains(n, 0))
+
+
+def test_a_foot_turning_about_its_vertical_axis_is_not_a_slide():
+    """The speed the turn's centripetal term integrates to: 0.085 x int w_z^2 dt = 0.085 x
+    peak^2 T / 2 = 0.085 x 64 x 0.125 = 0.68 m/s. Without the turn rule (turn_rate beyond any
+    rate) the detector, absolute from the rest, declares it as a forward heel slide and fires;
+    with it (|w_z| > 1.5 rad/s and > |w_y|: from u = asin(1.5 / 8) / pi = 0.06 to 0.94 of the
+    turn) nothing is declared: before and after those limits the turn adds
+    0.085 x 64 x 0.25 x 2 x int_0^0.06 sin^2(pi u) du = 0.002 m/s, below slide_speed."""
+    off = turning_stance(turn_rate=1000.0)
+    end = 410  # the turn ends at 0.4 s = sample 409.6 (a rest follows: v_c = 0 again)
+    assert off["velocity"][end] == pytest.approx(0.085 * 64 * 0.125, rel=0.01)
+    assert (off["slipping"] > 0.5).any() and (off["dangerous"] > 0.5).any()
+    on = turning_stance()
+    assert not (on["slipping"] > 0.5).any() and not (on["dangerous"] > 0.5).any()
+    assert (on["in_stance"] > 0.5).all()

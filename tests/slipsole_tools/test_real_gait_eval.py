@@ -2,8 +2,8 @@
 
 The recordings hold no slip: every declared slip is a false alarm. These tests pin the
 structure of the evaluation and that its result does not hinge on the derived load; the bar
-itself (no valve firing on any real recording) is an xfail(strict) test: the redesign of issue 9
-brought the firings from 273 to 3 of 273 steps, not yet to none.
+itself (no valve firing on any real recording) is met: the redesign of issue 9 brought the
+firings from 273 of 273 steps to none (declared slides, not fired: 89 of 273).
 """
 
 import json
@@ -135,20 +135,13 @@ def test_every_recording_is_evaluated_with_json_and_figures(folder_report):
 
 # The bar of issue 9, part 3. The old detector fired on 273 of 273 real steps; the redesigned
 # one (contact-point velocity, IMU-anchored impact window, rests, firing policy) fired on 5 of
-# 273, with the rolling-corrected impact end and no danger at toe off on 3 of 273 (all the MS
-# walk's right foot), with the importer's AHRS converged from the first sample on 3 of 273
-# (two on the MS walk's left foot, one on its right; docs/real-gait.md). Still failing, so
-# still a strict xfail: it flips when no real step fires.
+# 273, with the rolling-corrected impact end and no danger at toe off on 3 of 273, with the
+# importer's AHRS converged from the first sample on 3 of 273 (other steps), and with nothing
+# decided while the foot turns about its vertical axis (policy.turn_rate: the three were the
+# MS walk's turns) on none (docs/real-gait.md).
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="the detector still fires the valves on 3 of 273 real steps (MS walk: left sensor "
-    "steps 36 and 64, backward push-off slides, uncovered when the importer's AHRS converged "
-    "from the first sample let the detector take its rests there; right sensor step 63, a "
-    "loading phase with a 6-14 m/s^2 forward acceleration at a pitch rate below 2 rad/s; its "
-    "first two steps, fired while the AHRS started 27 deg off, no longer fire); "
-    "docs/real-gait.md",
-)
 def test_no_valve_firing_on_any_real_recording(folder_report):
     _out, rep = folder_report
     assert rep["totals"]["baseline"]["valve_firings"] == 0
+    for r in rep["recordings"]["baseline"].values():
+        assert r["fired_steps"] == 0 and r["valve_firings_outside_steps"] == 0, r["recording"]

@@ -39,7 +39,10 @@ Per IMU sample (issue 9; docs/detector.md):
    ``reference_time``. In forefoot contact a backward slide (push-off):
    v_c falling below its running maximum. A slide is declared (``slipping``) once its speed
    exceeds ``slide_speed``; it ends when its speed falls back below half that, at a rest or
-   at the end of stance.
+   at the end of stance. While the foot turns about its own vertical axis (|omega_z| above
+   ``turn_rate`` and above |omega_y|: a turn of the walk on the stance foot) nothing is
+   decided, as in the impact: the IMU off the pivot moves by omega_z x r and its centripetal
+   omega_z^2 r, which the sagittal v_c would integrate as a slide.
 10. **Firing policy.** A declared slide is *dangerous* when it is projected to reach
     ``fire_speed`` (0.5 m/s) or ``fire_distance`` (10 cm) within ``horizon``: speed + max(0,
     acceleration along it) x horizon, or distance + speed x horizon + acceleration x
@@ -363,6 +366,18 @@ class FiringPolicy:
         "samples; a single ringing trough is not taken for the slide's start); 0: the "
         "instantaneous minimum (20 ms: more real-walk declarations, docs/detector.md)",
     )
+    turn_rate: float = param(
+        1.5,
+        unit="rad/s",
+        lo=0.0,
+        hi=1000.0,
+        desc="while the foot turns about its own vertical axis (sole z) faster than this and "
+        "faster than it pitches, nothing is declared, a declared slide ends and the slide's "
+        "reference starts again where the turn ends: the IMU, off the pivot, moves by "
+        "omega_z x r (centripetal omega_z^2 r forward), which the sagittal contact velocity "
+        "cannot tell from a slide (the real walks' three remaining firings were the MS walk's "
+        "turns on the stance foot, up to 7.8 rad/s; docs/real-gait.md)",
+    )
     decel_accel: float = param(
         1.0,
         unit="m/s^2",
@@ -602,7 +617,8 @@ _N_STATE = _S_RING0 + 2 * _RING
     _C_TOE_OFF_COP,
     _C_REF_T,
     _C_IMPACT_ROLL,
-) = range(45)
+    _C_TURN_RATE,
+) = range(46)
 # Output row, one per IMU sample
 OUTPUT_FIELDS = (
     "stamp",
@@ -696,6 +712,7 @@ def _pack_config(c: DetectorConfig) -> np.ndarray:
             ge.toe_off_cop,
             p.reference_time,
             1.0 if p.impact_rolling else 0.0,
+            p.turn_rate,
         ],
         dtype=np.float64,
     )
@@ -1055,7 +1072,12 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     vc = s[_S_VC]
     # 9 slides, with their direction
     t_imp = s[_S_TIMPACT_R] if c[_C_IMPACT_ROLL] != 0.0 else s[_S_TIMPACT]
-    after_impact = stance and stamp - t_imp >= c[_C_IMPACT_T]
+    # the foot turning about its vertical axis (a turn of the walk on the stance foot): judged
+    # like the impact, the reference follows v_c until the turn ends; v_c is no longer absolute
+    turning = abs(wz) > c[_C_TURN_RATE] and abs(wz) > abs(wy_c)
+    if turning and stance:
+        s[_S_ABS] = 0.0
+    after_impact = stance and stamp - t_imp >= c[_C_IMPACT_T] and not turning
     absolute = s[_S_ABS] != 0.0
     if stance:
         if absolute:  # onset = the last instant the contact point stood or moved the other way
