@@ -2,8 +2,8 @@
 
 The recordings hold no slip: every declared slip is a false alarm. These tests pin the
 structure of the evaluation and that its result does not hinge on the derived load; the bar
-itself (no valve firing on any real recording) is an xfail(strict) test: the redesign of issue 9
-brought the firings from 273 to 5 of 273 steps, not yet to none.
+itself (no valve firing on any real recording) is met: the redesign of issue 9 brought the
+firings from 273 of 273 steps to none (declared slides, not fired: 89 of 273).
 """
 
 import json
@@ -134,16 +134,14 @@ def test_every_recording_is_evaluated_with_json_and_figures(folder_report):
 
 
 # The bar of issue 9, part 3. The old detector fired on 273 of 273 real steps; the redesigned
-# one (contact-point velocity, IMU-anchored impact window, rests, firing policy) fires on 5 of
-# 273 (MS walk 4 of 146, stairs up 1 of 35; docs/detector.md). Still failing, so still a strict
-# xfail: it flips when no real step fires.
+# one (contact-point velocity, IMU-anchored impact window, rests, firing policy) fired on 5 of
+# 273, with the rolling-corrected impact end and no danger at toe off on 3 of 273, with the
+# importer's AHRS converged from the first sample on 3 of 273 (other steps), and with nothing
+# decided while the foot turns about its vertical axis (policy.turn_rate: the three were the
+# MS walk's turns) on none (docs/real-gait.md).
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="the redesigned detector still fires the valves on 5 of 273 real steps (MS walk: "
-    "attitude error of its right sensor over ~0.1 s foot flats; stairs up: a forefoot pivot "
-    "far from the level-walk geometry); docs/detector.md",
-)
 def test_no_valve_firing_on_any_real_recording(folder_report):
     _out, rep = folder_report
     assert rep["totals"]["baseline"]["valve_firings"] == 0
+    for r in rep["recordings"]["baseline"].values():
+        assert r["fired_steps"] == 0 and r["valve_firings_outside_steps"] == 0, r["recording"]

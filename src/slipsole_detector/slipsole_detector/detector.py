@@ -30,16 +30,24 @@ Per IMU sample (issue 9; docs/detector.md):
    tilt, g sin(error) is 0.17 m/s^2 per degree) and its mean rate the gyro bias, both used
    until the next rest; v_c = 0 there.
 9. **Slides, with their direction.** In heel contact a forward slide: v_c rising above its
-   running minimum (the touchdown velocity is unknown; the impact's first ``impact_time`` is
-   not decided on), or a decelerating one: v_c falling for longer than the impact lasts
-   (the heel landed sliding and is slowing). In forefoot contact a backward slide (push-off):
+   running minimum (the touchdown velocity is unknown; nothing is decided on until
+   ``impact_time`` after the impact's last |f| above ``impact_g``, taken on the specific force
+   less what the rolling explains, alpha x r + omega x (omega x r), so that the foot turning
+   onto its forefoot at foot flat is not taken for the impact), or a decelerating one: v_c
+   falling for longer than the impact lasts
+   (the heel landed sliding and is slowing); the minimum is that of v_c averaged over
+   ``reference_time``. In forefoot contact a backward slide (push-off):
    v_c falling below its running maximum. A slide is declared (``slipping``) once its speed
    exceeds ``slide_speed``; it ends when its speed falls back below half that, at a rest or
-   at the end of stance.
+   at the end of stance. While the foot turns about its own vertical axis (|omega_z| above
+   ``turn_rate`` and above |omega_y|: a turn of the walk on the stance foot) nothing is
+   decided, as in the impact: the IMU off the pivot moves by omega_z x r and its centripetal
+   omega_z^2 r, which the sagittal v_c would integrate as a slide.
 10. **Firing policy.** A declared slide is *dangerous* when it is projected to reach
     ``fire_speed`` (0.5 m/s) or ``fire_distance`` (10 cm) within ``horizon``: speed + max(0,
     acceleration along it) x horizon, or distance + speed x horizon + acceleration x
-    horizon^2 / 2 (the acceleration is v_c's slope over ``accel_time``). Confidence >= 0.5
+    horizon^2 / 2 (the acceleration is v_c's slope over ``accel_time``); not at toe off (the
+    centre of pressure beyond ``toe_off_cop``: the foot is leaving). Confidence >= 0.5
     only on a dangerous slide, so the valve controller (min_confidence 0.5, plus its load
     and stance interlock) fires on dangerous slides only, never on a recovering micro-slip.
 
@@ -158,7 +166,13 @@ class SoleGeometry:
         "the build or the recording's declared mounting)",
     )
     imu_z: float = param(
-        0.015, unit="m", lo=-0.2, hi=0.3, desc="IMU height above the tread (assumed)"
+        0.045,
+        unit="m",
+        lo=-0.2,
+        hi=0.3,
+        desc="IMU height above the tread: on the 40 mm bladders, as the simulated sole mounts "
+        "it (foot.imu_z; was an assumed 15 mm, which left 3 cm of the heel rocker's lever arm "
+        "uncompensated, docs/detector.md)",
     )
     heel_x: float = param(
         0.02,
@@ -315,12 +329,14 @@ class FiringPolicy:
         0.03, unit="s", lo=0.0, hi=0.2, desc="window of the contact point's acceleration"
     )
     impact_time: float = param(
-        0.04,
+        0.06,
         unit="s",
         lo=0.0,
         hi=0.2,
-        desc="no slide is declared until this long after the impact (the impact decelerates "
-        "a shoe IMU at 30-110 m/s^2 in its first 40 ms, docs/real-gait.md)",
+        desc="no slide is declared, and no rest taken, until this long after the impact's last "
+        "|f| above impact_g (the impact decelerates a shoe IMU at 30-110 m/s^2 in its first "
+        "40 ms and rings after, docs/real-gait.md; 60 ms: measured on the real walks and the "
+        "population, docs/detector.md)",
     )
     impact_g: float = param(
         2.0,
@@ -330,8 +346,37 @@ class FiringPolicy:
         desc="|f| above this early in the stance is the impact still ringing: impact_time "
         "counts from its last sample (anchored on the IMU, not on the load's onset)",
     )
+    impact_rolling: bool = param(
+        True,
+        desc="for the slide decision the impact's end is taken on the specific force less what "
+        "the rolling about the contact point explains (alpha x r + omega x (omega x r), from "
+        "the gyro and the geometry): the foot turning onto its forefoot at foot flat swings "
+        "the IMU beyond 2 g ~90 ms after touchdown without an impact; rests keep the raw |f|",
+    )
     impact_span: float = param(
         0.15, unit="s", lo=0.0, hi=1.0, desc="how long after touchdown an |f| peak is the impact"
+    )
+    reference_time: float = param(
+        0.01,
+        unit="s",
+        lo=0.0,
+        hi=0.06,
+        desc="a forward heel slide's speed is counted from the running minimum of the contact "
+        "velocity averaged over this long (the mean reaches back into the impact's last "
+        "samples; a single ringing trough is not taken for the slide's start); 0: the "
+        "instantaneous minimum (20 ms: more real-walk declarations, docs/detector.md)",
+    )
+    turn_rate: float = param(
+        1.5,
+        unit="rad/s",
+        lo=0.0,
+        hi=1000.0,
+        desc="while the foot turns about its own vertical axis (sole z) faster than this and "
+        "faster than it pitches, nothing is declared, a declared slide ends and the slide's "
+        "reference starts again where the turn ends: the IMU, off the pivot, moves by "
+        "omega_z x r (centripetal omega_z^2 r forward), which the sagittal contact velocity "
+        "cannot tell from a slide (the real walks' three remaining firings were the MS walk's "
+        "turns on the stance foot, up to 7.8 rad/s; docs/real-gait.md)",
     )
     decel_accel: float = param(
         1.0,
@@ -519,9 +564,11 @@ class SlipEstimate:
     _S_REST_HI,  # largest a_x of the rest window
     _S_PUSH,  # 1 once this stance has been on its heel or at rest: forefoot contact is push-off
     _S_TIMPACT,  # the impact's last instant: stance start, or the last |f| above impact_g
-) = range(49)
+    _S_WYPREV,  # the previous sample's pitch rate (bias removed), for the angular acceleration
+    _S_TIMPACT_R,  # the impact's last instant on |f| less the rolling (impact_rolling)
+) = range(51)
 _RING = 64  # (stamp, v_c) pairs of the contact velocity, for its slope
-_S_RING0 = 49
+_S_RING0 = 51
 _N_STATE = _S_RING0 + 2 * _RING
 # Configuration vector (float64)
 (
@@ -568,7 +615,10 @@ _N_STATE = _S_RING0 + 2 * _RING
     _C_IMPACT_G,
     _C_IMPACT_SPAN,
     _C_TOE_OFF_COP,
-) = range(43)
+    _C_REF_T,
+    _C_IMPACT_ROLL,
+    _C_TURN_RATE,
+) = range(46)
 # Output row, one per IMU sample
 OUTPUT_FIELDS = (
     "stamp",
@@ -660,6 +710,9 @@ def _pack_config(c: DetectorConfig) -> np.ndarray:
             p.impact_g,
             p.impact_span,
             ge.toe_off_cop,
+            p.reference_time,
+            1.0 if p.impact_rolling else 0.0,
+            p.turn_rate,
         ],
         dtype=np.float64,
     )
@@ -722,6 +775,22 @@ def _ring_push_slope(s, t, v, span):
 
 
 @njit(cache=True)
+def _ring_mean(s, t, span):
+    """Mean of the kept v over the last ``span`` (at least the newest sample); 0 if empty."""
+    i = int(s[_S_RING_I])
+    n = int(s[_S_RING_N])
+    tot = 0.0
+    m = 0
+    for k in range(n):  # newest first
+        j = (i - 1 - k) % _RING
+        if k > 0 and t - s[_S_RING0 + 2 * j] > span:
+            break
+        tot += s[_S_RING0 + 2 * j + 1]
+        m += 1
+    return tot / m if m > 0 else 0.0
+
+
+@njit(cache=True)
 def _reset_velocity(s, stamp, v_roll):
     """v_c = 0: the IMU moves at the rolling velocity only (touchdown, a rest, a gap)."""
     s[_S_VIMU] = v_roll
@@ -772,6 +841,17 @@ def _rolling_velocity(c, contact, wy, pitch):
     vx = wy * rz  # (omega x r)_x
     vz = -wy * rx  # (omega x r)_z
     return math.cos(pitch) * vx + math.sin(pitch) * vz
+
+
+@njit(cache=True)
+def _impact_force(c, contact, ax_b, az_b, wy, alpha):
+    """The specific force (x, z in the IMU's sole-aligned frame) less what the foot turning
+    about its contact point explains: f - (alpha x r + omega x (omega x r)), omega = (0, wy, 0),
+    alpha = (0, alpha, 0), r = IMU - contact in sole_link (sagittal); the impact test's input
+    (``policy.impact_rolling``)."""
+    rx = c[_C_IMU_X] - (c[_C_HEEL_X] if contact == 0 else c[_C_FORE_X])
+    rz = c[_C_IMU_Z] - (c[_C_HEEL_Z] if contact == 0 else c[_C_FORE_Z])
+    return ax_b - (alpha * rz - wy * wy * rx), az_b - (-alpha * rx - wy * wy * rz)
 
 
 @njit(cache=True)
@@ -888,6 +968,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_STANCE] = 1.0
             s[_S_TSTANCE] = stamp
             s[_S_TIMPACT] = stamp
+            s[_S_TIMPACT_R] = stamp
             s[_S_PUSH] = 0.0
             s[_S_REST_T] = 0.0
             s[_S_INREST] = 0.0
@@ -911,12 +992,18 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_STANCE] = 0.0
             _end_slip(s)
     stance = s[_S_STANCE] != 0.0
-    if (
-        stance
-        and stamp - s[_S_TSTANCE] <= c[_C_IMPACT_SPAN]
-        and ax_b * ax_b + ay_b * ay_b + az_b * az_b > (c[_C_IMPACT_G] * c[_C_G]) ** 2
-    ):
-        s[_S_TIMPACT] = stamp  # the IMU still rings from the impact
+    if stance and stamp - s[_S_TSTANCE] <= c[_C_IMPACT_SPAN]:
+        g2 = (c[_C_IMPACT_G] * c[_C_G]) ** 2
+        if ax_b * ax_b + ay_b * ay_b + az_b * az_b > g2:
+            s[_S_TIMPACT] = stamp  # the IMU still rings from the impact
+        # the same on what the rolling about the contact point does not explain (alpha x r
+        # + omega x (omega x r), r the IMU from the contact, sagittal): a foot turning onto
+        # its forefoot at foot flat swings the IMU by more than 2 g without an impact
+        alpha = (wy_c - s[_S_WYPREV]) / dt if dt > 0.0 else 0.0
+        fxi, fzi = _impact_force(c, contact, ax_b, az_b, wy_c, alpha)
+        if fxi * fxi + ay_b * ay_b + fzi * fzi > g2:
+            s[_S_TIMPACT_R] = stamp
+    s[_S_WYPREV] = wy_c
     if gap and stance:
         _reset_velocity(s, stamp, v_roll)
     if stance and contact != int(s[_S_CONTACT]):
@@ -929,6 +1016,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     s[_S_CONTACT] = contact
     # 7 contact-point velocity
     a_c = 0.0
+    v_ref = 0.0
     if not stance and dt > 0.0:  # the swing, integrated from the last rest (if recent)
         if math.isfinite(s[_S_TREST]) and stamp - s[_S_TREST] <= c[_C_SWING_T]:
             s[_S_VIMU] += 0.5 * (ax + s[_S_AXPREV]) * dt
@@ -939,6 +1027,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             s[_S_VIMU] += 0.5 * (ax + s[_S_AXPREV]) * dt
         s[_S_VC] = s[_S_VIMU] - v_roll
         a_c = _ring_push_slope(s, stamp, s[_S_VC], c[_C_ACCEL_T])
+        v_ref = _ring_mean(s, stamp, c[_C_REF_T])
         # 8 foot-flat rest
         lim = c[_C_REST_A] if s[_S_NREST] > 0.0 else c[_C_G] * math.sin(c[_C_MAX_ATT])
         wmax = max(abs(wx), abs(wy_c), abs(wz))
@@ -982,7 +1071,13 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
     s[_S_AXPREV] = ax
     vc = s[_S_VC]
     # 9 slides, with their direction
-    after_impact = stance and stamp - s[_S_TIMPACT] >= c[_C_IMPACT_T]
+    t_imp = s[_S_TIMPACT_R] if c[_C_IMPACT_ROLL] != 0.0 else s[_S_TIMPACT]
+    # the foot turning about its vertical axis (a turn of the walk on the stance foot): judged
+    # like the impact, the reference follows v_c until the turn ends; v_c is no longer absolute
+    turning = abs(wz) > c[_C_TURN_RATE] and abs(wz) > abs(wy_c)
+    if turning and stance:
+        s[_S_ABS] = 0.0
+    after_impact = stance and stamp - t_imp >= c[_C_IMPACT_T] and not turning
     absolute = s[_S_ABS] != 0.0
     if stance:
         if absolute:  # onset = the last instant the contact point stood or moved the other way
@@ -991,8 +1086,8 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
             if vc >= 0.0:
                 s[_S_TVMAX] = stamp
         else:
-            if vc < s[_S_VMIN]:
-                s[_S_VMIN] = vc
+            if v_ref < s[_S_VMIN]:
+                s[_S_VMIN] = v_ref
                 s[_S_TVMIN] = stamp
                 s[_S_WMIN] = wy_c
             if vc > s[_S_VMAX]:
@@ -1081,7 +1176,7 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         if kind == 2.0 and not absolute:
             v_proj = u  # decelerating from an unknown speed: only what it has shown
             d_proj = s[_S_DIST]
-        if v_proj >= c[_C_FIRE_V] or d_proj >= c[_C_FIRE_D]:
+        if (v_proj >= c[_C_FIRE_V] or d_proj >= c[_C_FIRE_D]) and not toe_off:
             s[_S_DANGER] = 1.0
     danger = slipping and s[_S_DANGER] != 0.0
     conf = 0.0
