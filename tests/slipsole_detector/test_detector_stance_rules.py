@@ -150,7 +150,7 @@ def test_impact_end_is_found_on_the_specific_force_less_the_rolling():
     assert np.abs(on["velocity"][80:] - 3.0 * t[80:]).max() < 1e-4
 
 
-def toe_off_stance(cop_bladders):
+def toe_off_stance(cop_bladders, fire_backward=True):
     """Heel load (CoP 0.125) and a still foot for samples 0..109: the impact window (no |f|
     above 2 g: 60 ms from touchdown, sample 62) and a 20 ms rest (21 samples) give a rest
     at sample 83, so v_c is absolute (zero at the rest) and the stance has been on its heel
@@ -164,7 +164,9 @@ def toe_off_stance(cop_bladders):
     e = bladder_strains(n, 0)
     for j in range(1, 101):
         e[109 + j] = bladder_strains(1, cop_bladders(j))[0]
-    return SlipDetector(DetectorConfig()).run(t, f, np.zeros((n, 3)), np.zeros(n), t, e)
+    cfg = DetectorConfig()
+    cfg.policy.fire_backward = fire_backward
+    return SlipDetector(cfg).run(t, f, np.zeros((n, 3)), np.zeros(n), t, e)
 
 
 def test_no_dangerous_slide_is_declared_at_toe_off():
@@ -193,6 +195,20 @@ def test_no_dangerous_slide_is_declared_at_toe_off():
     assert (late["slipping"][127:] > 0.5).all()  # the slide goes on ...
     assert not (late["dangerous"] > 0.5).any()  # ... but is not dangerous at toe off
     assert (late["confidence"] < 0.5).all()
+
+
+def test_a_backward_push_off_slide_is_declared_but_fires_only_if_asked():
+    """The same backward slide (CoP 0.625) with the default policy (fire_backward false):
+    declared at j = 18 (sample 127) with the same signed speed, never dangerous, confidence
+    below the controller's 0.5; with fire_backward true dangerous at j = 69 (sample 178)."""
+    held = toe_off_stance(lambda j: 2, fire_backward=False)
+    assert DetectorConfig().policy.fire_backward is False
+    assert first_declared(held) == 110 + 18 - 1
+    assert held["slip_velocity"][127] == pytest.approx(-3.0 * 17.5 * DT, rel=1e-9)
+    assert (held["slipping"][127:] > 0.5).all()
+    assert not (held["dangerous"] > 0.5).any() and (held["confidence"] < 0.5).all()
+    fired = toe_off_stance(lambda j: 2, fire_backward=True)
+    assert int(np.flatnonzero(fired["dangerous"] > 0.5)[0]) == 110 + 69 - 1
 
 
 def turning_stance(turn_rate=None, peak=8.0, T=0.25):

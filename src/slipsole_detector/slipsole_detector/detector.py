@@ -378,6 +378,14 @@ class FiringPolicy:
         "cannot tell from a slide (the real walks' three remaining firings were the MS walk's "
         "turns on the stance foot, up to 7.8 rad/s; docs/real-gait.md)",
     )
+    fire_backward: bool = param(
+        False,
+        desc="a backward slide at push-off may fire the valves; off: it is declared (slip_state) "
+        "but never dangerous. Falls come from slips at heel contact, with the weight coming "
+        "onto the sliding foot (Redfern et al. 2001, Strandberg and Lanshammar 1981); at "
+        "push-off the weight is leaving that foot. On the population 76 of 83 firings on "
+        "steps not labelled dangerous were backward push-off slides (docs/detector.md)",
+    )
     decel_accel: float = param(
         1.0,
         unit="m/s^2",
@@ -618,7 +626,8 @@ _N_STATE = _S_RING0 + 2 * _RING
     _C_REF_T,
     _C_IMPACT_ROLL,
     _C_TURN_RATE,
-) = range(46)
+    _C_FIRE_BACK,
+) = range(47)
 # Output row, one per IMU sample
 OUTPUT_FIELDS = (
     "stamp",
@@ -713,6 +722,7 @@ def _pack_config(c: DetectorConfig) -> np.ndarray:
             p.reference_time,
             1.0 if p.impact_rolling else 0.0,
             p.turn_rate,
+            1.0 if p.fire_backward else 0.0,
         ],
         dtype=np.float64,
     )
@@ -1176,7 +1186,8 @@ def _imu_step(s, c, stamp, ax_b, ay_b, az_b, wx, wy, wz, pitch, has_pitch, out):
         if kind == 2.0 and not absolute:
             v_proj = u  # decelerating from an unknown speed: only what it has shown
             d_proj = s[_S_DIST]
-        if (v_proj >= c[_C_FIRE_V] or d_proj >= c[_C_FIRE_D]) and not toe_off:
+        backward_held = kind == -1.0 and c[_C_FIRE_BACK] == 0.0
+        if (v_proj >= c[_C_FIRE_V] or d_proj >= c[_C_FIRE_D]) and not toe_off and not backward_held:
             s[_S_DANGER] = 1.0
     danger = slipping and s[_S_DANGER] != 0.0
     conf = 0.0
