@@ -87,7 +87,9 @@ def test_detector_rows_score_the_steps(reference):
 
 
 def test_unknown_kind_and_fields_are_clear_errors(tmp_path, capsys):
-    with pytest.raises(CT.SpecError, match="unknown campaign kind 'nope'.*detector, design"):
+    with pytest.raises(
+        CT.SpecError, match="unknown campaign kind 'nope'.*detector, calibration, design"
+    ):
         C.run("nope", tmp_path / "a")
     with pytest.raises(CT.SpecError, match="unknown field.*n_slip\\b"):
         C.run("detector", tmp_path / "b", spec={"n_slip": 3})
@@ -267,3 +269,39 @@ def test_design_envelope_counts_dangerous_slips_made_safe(tmp_path):
         "envelope_flow_multiplier_x_latency_s.png",
     ]
     assert json.loads(written[0].read_text())["levels"]["latency_s"] == [0.02, 0.06]
+
+
+# ---------------------------------------------------------------------------- calibration kind
+def test_calibration_tasks_are_the_benchmark_grid_with_seeds_per_task():
+    spec = {"cases": ["none:drop_test", "sensor_delay:horizontal_force"], "seeds": 2}
+    spec["noise_scales"] = [0.5, 2.0]
+    tasks = CT.calibration_tasks(spec, seed=3)
+    assert len(tasks) == 2 * 2 * 2
+    assert [t["task"] for t in tasks] == list(range(8))
+    assert {t["seed"] for t in tasks} == {3000, 3001}  # seed * 1000 + k, on any worker
+    assert tasks[0] == {"task": 0, "case": "none:drop_test", "noise_scale": 0.5, "seed": 3000}
+    # every case of calibrate_bench by default: 17 cases x 3 noise scales x 3 seeds
+    assert len(CT.calibration_tasks({}, 0)) == 17 * 3 * 3
+    with pytest.raises(CT.SpecError, match="unknown case.*nothing:drop_test.*expected some of"):
+        CT.calibration_tasks({"cases": ["nothing:drop_test"]}, 0)
+    with pytest.raises(CT.SpecError, match="noise_scales holds 0.0; each must be > 0.0"):
+        CT.calibration_tasks({"noise_scales": [0.0]}, 0)
+
+
+@pytest.mark.slow
+def test_a_calibration_task_is_the_benchmark_run_and_the_summary_counts_it():
+    from slipsole_tools import calibrate_bench as CB
+
+    (task,) = CT.calibration_tasks(
+        {"cases": ["sensor_delay:horizontal_force"], "seeds": 1, "noise_scales": [1.0]}, 0
+    )
+    (row,) = CT.run_chunk("calibration", [task])
+    case = next(c for c in CB.CASES if CB.case_id(c[0], c[1], c[3]) == task["case"])
+    bench = CB.bench_row(*case, seed=0, ns=1.0, workers=1)
+    assert row["verdict"] == bench["verdict"] == "explained"
+    assert row["named"] == bench["named"] == "sensor_delay" and row["named_right"]
+    assert row["parameter_error_max"] == max(bench["parameter_error"].values()) <= 0.05
+    table = pa.Table.from_pylist([row], schema=C._arrow_schema(CT.CALIBRATION_COLUMNS))
+    s = C.calibration_summary(table)
+    assert s["confusion"] == {"sensor_delay": {"sensor_delay": 1}}
+    assert s["identification"]["named_right"] == 1 and s["parameters_within_5pct"]["within"] == 1

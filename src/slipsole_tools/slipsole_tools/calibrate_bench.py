@@ -99,10 +99,97 @@ CASES = [
 ]
 
 
+def case_id(label: str, doc: dict, outside) -> str:
+    """A CASES entry's unique name: label:rig (:change for one outside the catalogue)."""
+    name = f"{label}:{doc['scenario']['type']}"
+    return f"{name}:{outside}" if outside else name
+
+
 def _named(report) -> str:
     if report["verdict"] in ("no_discrepancy", "unexplained", "bad_input"):
         return report["verdict"]
     return "+".join(sorted(e["name"] for e in report["effects"]))
+
+
+def bench_row(
+    label: str,
+    doc: dict,
+    effects: dict,
+    outside,
+    seed: int,
+    ns: float,
+    noise_cutoff_hz: float = 0.0,
+    workers: int = 2,
+    gap: dict | None = None,
+) -> dict:
+    """One run of the benchmark: generate the run and its held-out run (seed + 1000) with the
+    hidden effect, calibrate, and score the report against the truth (the row of ``runs``).
+    ``gap``: ``effect_gap(doc, effects)`` (computed here when None and there are effects)."""
+    if effects and gap is None:
+        gap = effect_gap(doc, effects)
+    noise = NoiseModel(scale=ns, noise_cutoff_hz=noise_cutoff_hz)
+    run, _ = generate_run(doc, effects, seed, noise, outside=outside)
+    hold, _ = generate_run(doc, effects, seed + 1000, noise, outside=outside)
+    t1 = time.perf_counter()
+    rep = calibrate([run], [hold], Options(workers=workers, progress=False)).to_dict()
+    dt = time.perf_counter() - t1
+    named = _named(rep)
+    row = {
+        "case": label,
+        "rig": doc["scenario"]["type"],
+        "seed": seed,
+        "noise_scale": ns,
+        "outside": outside,
+        "verdict": rep["verdict"],
+        "named": named,
+        "seconds": dt,
+        "warnings": rep.get("warnings", []),
+    }
+    if effects and rep["verdict"] != "bad_input":
+        nf = rep.get("noise_floor", {})
+        row["gap_over_noise"] = max((gap[c] / nf[c] for c in gap if nf.get(c)), default=0.0)
+        errs = {}
+        for e in rep["effects"]:
+            if e["name"] not in effects:
+                continue
+            true = effects[e["name"]]
+            for p in e["fitted"]:
+                if p in true and true[p] != 0:
+                    errs[f"{e['name']}.{p}"] = abs(e["parameters"][p] / true[p] - 1)
+        row["parameter_error"] = errs
+    # the estimated noise floor against what the generator added (truth)
+    if rep.get("noise_floor"):
+        gn = generated_noise(run, noise)
+        row["noise_floor_estimate_ratio"] = {
+            c: rep["noise_floor"][c] / gn[c] for c in rep["noise_floor"] if gn.get(c)
+        }
+    if rep["verdict"] == "explained":
+        # what a perfect model would leave on the held-out run: its noise, ADC
+        # steps and sample jitter (the run minus the same run generated clean)
+        clean, _ = generate_run(doc, effects, seed + 1000, CLEAN, outside=outside)
+        true_floor = {
+            c: float(np.std(hold.channels[c].values - clean.channels[c].values))
+            for c in rep["holdout_rms_after"]
+            if c in clean.channels
+        }
+        hgn = generated_noise(hold, noise)
+        row["holdout_ratio_true_floor"] = max(
+            (rep["holdout_rms_after"][c] / true_floor[c] for c in true_floor if true_floor[c] > 0),
+            default=None,
+        )
+        row["holdout_ratio_true_noise"] = max(
+            (rep["holdout_rms_after"][c] / hgn[c] for c in rep["holdout_rms_after"] if hgn.get(c)),
+            default=None,
+        )
+        hf = rep.get("holdout_noise_floor", rep.get("noise_floor", {}))
+        row["holdout_ratio"] = max(
+            (rep["holdout_rms_after"][c] / hf[c] for c in rep["holdout_rms_after"] if hf.get(c)),
+            default=None,
+        )
+        row["holdout_ratio_floor"] = rep.get("holdout_ratio_after_max")
+        hm = rep.get("holdout_ratio_measurement_floor") or {}
+        row["holdout_ratio_measurement"] = max(hm.values()) if hm else None
+    return row
 
 
 def bench_calibrate(
@@ -128,83 +215,18 @@ def bench_calibrate(
         for ns in noise_scales:
             for seed in seeds:
                 k += 1
-                noise = NoiseModel(scale=ns, noise_cutoff_hz=noise_cutoff_hz)
-                run, _ = generate_run(doc, effects, seed, noise, outside=outside)
-                hold, _ = generate_run(doc, effects, seed + 1000, noise, outside=outside)
-                t1 = time.perf_counter()
-                rep = calibrate([run], [hold], Options(workers=workers, progress=False)).to_dict()
-                dt = time.perf_counter() - t1
-                named = _named(rep)
-                row = {
-                    "case": label,
-                    "rig": doc["scenario"]["type"],
-                    "seed": seed,
-                    "noise_scale": ns,
-                    "outside": outside,
-                    "verdict": rep["verdict"],
-                    "named": named,
-                    "seconds": dt,
-                    "warnings": rep.get("warnings", []),
-                }
-                if effects and rep["verdict"] != "bad_input":
-                    gap = gaps_cache[key]
-                    nf = rep.get("noise_floor", {})
-                    row["gap_over_noise"] = max(
-                        (gap[c] / nf[c] for c in gap if nf.get(c)), default=0.0
-                    )
-                    errs = {}
-                    for e in rep["effects"]:
-                        if e["name"] not in effects:
-                            continue
-                        true = effects[e["name"]]
-                        for p in e["fitted"]:
-                            if p in true and true[p] != 0:
-                                errs[f"{e['name']}.{p}"] = abs(e["parameters"][p] / true[p] - 1)
-                    row["parameter_error"] = errs
-                # the estimated noise floor against what the generator added (truth)
-                if rep.get("noise_floor"):
-                    gn = generated_noise(run, noise)
-                    row["noise_floor_estimate_ratio"] = {
-                        c: rep["noise_floor"][c] / gn[c] for c in rep["noise_floor"] if gn.get(c)
-                    }
-                if rep["verdict"] == "explained":
-                    # what a perfect model would leave on the held-out run: its noise, ADC
-                    # steps and sample jitter (the run minus the same run generated clean)
-                    clean, _ = generate_run(doc, effects, seed + 1000, CLEAN, outside=outside)
-                    true_floor = {
-                        c: float(np.std(hold.channels[c].values - clean.channels[c].values))
-                        for c in rep["holdout_rms_after"]
-                        if c in clean.channels
-                    }
-                    hgn = generated_noise(hold, noise)
-                    row["holdout_ratio_true_floor"] = max(
-                        (
-                            rep["holdout_rms_after"][c] / true_floor[c]
-                            for c in true_floor
-                            if true_floor[c] > 0
-                        ),
-                        default=None,
-                    )
-                    row["holdout_ratio_true_noise"] = max(
-                        (
-                            rep["holdout_rms_after"][c] / hgn[c]
-                            for c in rep["holdout_rms_after"]
-                            if hgn.get(c)
-                        ),
-                        default=None,
-                    )
-                    hf = rep.get("holdout_noise_floor", rep.get("noise_floor", {}))
-                    row["holdout_ratio"] = max(
-                        (
-                            rep["holdout_rms_after"][c] / hf[c]
-                            for c in rep["holdout_rms_after"]
-                            if hf.get(c)
-                        ),
-                        default=None,
-                    )
-                    row["holdout_ratio_floor"] = rep.get("holdout_ratio_after_max")
-                    hm = rep.get("holdout_ratio_measurement_floor") or {}
-                    row["holdout_ratio_measurement"] = max(hm.values()) if hm else None
+                row = bench_row(
+                    label,
+                    doc,
+                    effects,
+                    outside,
+                    seed,
+                    ns,
+                    noise_cutoff_hz,
+                    workers,
+                    gaps_cache.get(key),
+                )
+                named, dt = row["named"], row["seconds"]
                 rows.append(row)
                 if progress:
                     print(

@@ -4,7 +4,8 @@ One runner whatever the cluster: a ``LocalCluster`` on this machine by default (
 N``, one thread each), or ``--scheduler ADDRESS`` for a cluster started elsewhere
 (docs/campaigns.md); the tasks, chunks, files and resume are the same either way.
 
-A campaign is a kind (``slipsole_tools.campaign_tasks.KINDS``: ``detector``, ``design``), a
+A campaign is a kind (``slipsole_tools.campaign_tasks.KINDS``: ``detector``, ``calibration``,
+``design``), a
 seed and a spec. The kind's generator turns them into tasks, each with its own seed
 (``SeedSequence(seed, spawn_key=(key, stream))``), so the rows never depend on the worker
 count or the completion order. Tasks go out in chunks of ``--chunk`` tasks; each finished
@@ -331,8 +332,62 @@ def detector_summary(table) -> dict:
     }
 
 
+def calibration_summary(table) -> dict:
+    """The calibration benchmark's confusion matrix and rates (calibrate_bench.summarize's
+    figures, from the campaign's rows)."""
+    import numpy as np
+
+    rows = table.to_pylist()
+    conf: dict = {}
+    for r in rows:
+        conf.setdefault(r["label"], {})
+        conf[r["label"]][r["named"]] = conf[r["label"]].get(r["named"], 0) + 1
+    effect = [r for r in rows if r["label"] not in ("none", "outside")]
+    strong = [r for r in effect if r["gap_over_noise"] >= 2.0]
+    right = [r for r in strong if r["named"] == r["label"]]
+    none = [r for r in rows if r["label"] == "none"]
+    outside = [r for r in rows if r["label"] == "outside"]
+    within5 = [r["parameter_error_max"] <= 0.05 for r in right]
+    secs = [r["seconds"] for r in rows]
+
+    def rate(k, n):
+        return k / n if n else math.nan
+
+    n_fp = sum(r["verdict"] == "explained" for r in none)
+    n_unexp = sum(r["verdict"] == "unexplained" for r in outside)
+    return {
+        "runs": len(rows),
+        "confusion": conf,
+        "identification": {
+            "runs_gap_ge_2_noise": len(strong),
+            "named_right": len(right),
+            "rate": rate(len(right), len(strong)),
+        },
+        "false_positive": {
+            "runs": len(none),
+            "named_something": n_fp,
+            "rate": rate(n_fp, len(none)),
+        },
+        "outside_unexplained": {
+            "runs": len(outside),
+            "unexplained": n_unexp,
+            "rate": rate(n_unexp, len(outside)),
+        },
+        "parameters_within_5pct": {
+            "runs": len(within5),
+            "within": int(sum(within5)),
+            "rate": rate(int(sum(within5)), len(within5)),
+        },
+        "seconds_per_run": {
+            "median": float(np.median(secs)) if secs else math.nan,
+            "max": max(secs) if secs else math.nan,
+        },
+    }
+
+
 def write_report(kind: str, out: Path) -> list[Path]:
-    """The kind's summary of a complete campaign: <out>/detector.json, or design.json and
+    """The kind's summary of a complete campaign: <out>/detector.json, calibration.json, or
+    design.json and
     the envelope heat maps (slipsole_tools.campaign_design)."""
     from slipsole_common.jsonutil import jsonable
 
@@ -342,7 +397,8 @@ def write_report(kind: str, out: Path) -> list[Path]:
 
         return report(out, table)
     p = out / f"{kind}.json"
-    p.write_text(json.dumps(jsonable(detector_summary(table)), indent=1))
+    summary = calibration_summary if kind == "calibration" else detector_summary
+    p.write_text(json.dumps(jsonable(summary(table)), indent=1))
     return [p]
 
 

@@ -13,6 +13,11 @@ Kinds:
   the contaminated (``slip``) or the dry (``normal``) floor: plant, every sensor, the slip
   detector core and the valve controller's firing rule; truth (``gait.annotate_truth``) for
   scoring only.
+* ``calibration``: the calibration benchmark (``calibrate_bench``): one task per case
+  (a hidden catalogue effect, none, or a change outside the catalogue, on its rig) x noise
+  scale x seed: the measured run and its held-out run generated with the effect hidden, the
+  whole workflow on them (one fitting process per task: the workers are the parallelism),
+  the verdict scored against the truth.
 * ``design``: one drawn slip per task under one wearer mass and bladder height, run disarmed
   once and armed for every valve flow multiplier x detection latency: the valves open
   ``latency`` after the true slip onset (an idealised detector with that latency) and the
@@ -391,6 +396,81 @@ DESIGN_COLUMNS = {
 }
 
 
+# ---------------------------------------------------------------------------- calibration
+CALIBRATION_DEFAULTS = {"cases": None, "seeds": 3, "noise_scales": [0.5, 1.0, 2.0]}
+CALIBRATION_COLUMNS = {
+    "task": "int64",
+    "case": "string",
+    "label": "string",
+    "rig": "string",
+    "seed": "int64",
+    "noise_scale": "float64",
+    "verdict": "string",
+    "named": "string",
+    "named_right": "bool",
+    "gap_over_noise": "float64",
+    "parameter_error_max": "float64",
+    "holdout_ratio_measurement": "float64",
+    "seconds": "float64",
+}
+
+
+def _calibration_cases() -> dict:
+    from .calibrate_bench import CASES, case_id
+
+    return {case_id(label, doc, out): (label, doc, eff, out) for label, doc, eff, out in CASES}
+
+
+def calibration_tasks(spec: dict, seed: int) -> list[dict]:
+    """cases (ids, default all of calibrate_bench.CASES) x noise_scales x seeds: the run's
+    seed is seed * 1000 + k (k < seeds; its held-out run + 1000), the same on any worker."""
+    s = _check_spec(spec, CALIBRATION_DEFAULTS, "calibration")
+    known = _calibration_cases()
+    cases = list(known) if s["cases"] is None else s["cases"]
+    if not isinstance(cases, list) or not cases:
+        raise SpecError(f"campaign calibration: cases must be a non-empty list, got {cases!r}")
+    unknown = [c for c in cases if c not in known]
+    if unknown:
+        raise SpecError(
+            f"campaign calibration: unknown case(s) {', '.join(map(str, unknown))}; "
+            f"expected some of {', '.join(known)}"
+        )
+    n = _count(s, "seeds", "calibration")
+    scales = _levels(s, "noise_scales", "calibration", lo=0.0)
+    grid = itertools.product(cases, scales, range(n))
+    return [
+        {"task": i, "case": c, "noise_scale": float(ns), "seed": seed * 1000 + k}
+        for i, (c, ns, k) in enumerate(grid)
+    ]
+
+
+def calibration_run(task: dict) -> list[dict]:
+    """One benchmark run (calibrate_bench.bench_row, one fitting process) as a campaign row."""
+    from .calibrate_bench import bench_row
+
+    label, doc, effects, outside = _calibration_cases()[task["case"]]
+    r = bench_row(label, doc, effects, outside, task["seed"], task["noise_scale"], workers=1)
+    errs = list((r.get("parameter_error") or {}).values())
+    hm = r.get("holdout_ratio_measurement")
+    return [
+        {
+            "task": task["task"],
+            "case": task["case"],
+            "label": label,
+            "rig": r["rig"],
+            "seed": task["seed"],
+            "noise_scale": task["noise_scale"],
+            "verdict": r["verdict"],
+            "named": r["named"],
+            "named_right": r["named"] == label if effects else r["verdict"] != "explained",
+            "gap_over_noise": float(r.get("gap_over_noise", math.nan)),
+            "parameter_error_max": max(errs) if errs else math.nan,
+            "holdout_ratio_measurement": math.nan if hm is None else float(hm),
+            "seconds": r["seconds"],
+        }
+    ]
+
+
 # ---------------------------------------------------------------------------- registry
 KINDS = {
     "detector": {
@@ -398,6 +478,12 @@ KINDS = {
         "run": detector_step,
         "columns": DETECTOR_COLUMNS,
         "defaults": DETECTOR_DEFAULTS,
+    },
+    "calibration": {
+        "tasks": calibration_tasks,
+        "run": calibration_run,
+        "columns": CALIBRATION_COLUMNS,
+        "defaults": CALIBRATION_DEFAULTS,
     },
     "design": {
         "tasks": design_tasks,
