@@ -84,7 +84,15 @@ def test_killed_nodes_safe_and_restarted(ros_domain, tmp_path):
     # each wait of the fault phase bounded to 12 s (the benchmark's 20 s): a restarted node is
     # up in 2-8 s here; on a graph that lags real time the controller stays SAFE on stale
     # verdicts, and the wait for not-SAFE runs to its bound (asserted only without lag, below)
-    r = soak.run(3.0, tmp_path, faults=("left/slip_detector", "bag_record"), fault_timeout=12.0)
+    # the left sole alone (the faults are the left foot's; the 30 s test above walks both)
+    r = soak.run(
+        3.0,
+        tmp_path,
+        faults=("left/slip_detector", "bag_record"),
+        fault_timeout=12.0,
+        feet=("left",),
+    )
+    assert set(r["feet"]) == {"left"}
     det = r["faults"]["left/slip_detector"]
     # input missing -> SAFE within the detector timeout (0.2 s) plus a watchdog period and
     # the diagnostics on the way; no opening while the detector was dead

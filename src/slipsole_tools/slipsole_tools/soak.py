@@ -139,10 +139,11 @@ class Proc:
             self._log.close()
 
 
-def graph(log_dir: Path, bag_dir: Path, floors, scenario=SCENARIO) -> dict[str, Proc]:
-    """The processes of the two-sole graph (not started), by name ('left/sole_plant', ...)."""
+def graph(log_dir: Path, bag_dir: Path, floors, scenario=SCENARIO, feet=FEET) -> dict[str, Proc]:
+    """The processes of the two-sole graph (not started), by name ('left/sole_plant', ...);
+    ``feet`` a subset of FEET for a one-sole graph."""
     procs: dict[str, Proc] = {}
-    for i, foot in enumerate(FEET):
+    for i, foot in enumerate(feet):
         ns = ["--ros-args", "-r", f"__ns:=/{foot}"]
         procs[f"{foot}/slip_detector"] = Proc(
             f"{foot}/slip_detector", "slipsole_detector", "slip_detector", ns, log_dir
@@ -176,7 +177,7 @@ def graph(log_dir: Path, bag_dir: Path, floors, scenario=SCENARIO) -> dict[str, 
         procs[f"{foot}/sole_plant"] = Proc(
             f"{foot}/sole_plant", "slipsole_sim", "sole_plant", plant, log_dir
         )
-    topics = [f"/{foot}/{t}" for foot in FEET for t in RECORDED]
+    topics = [f"/{foot}/{t}" for foot in feet for t in RECORDED]
     procs["bag_record"] = Proc(
         "bag_record",
         "slipsole_bags",
@@ -202,7 +203,7 @@ def percentiles(values) -> dict:
 class Probe:
     """The measuring node: raw subscriptions (cheap), stamps and counts only."""
 
-    def __init__(self):
+    def __init__(self, feet=FEET):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -216,15 +217,15 @@ class Probe:
         self.node = rclpy.create_node("soak_probe", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.decisions: dict[str, list] = {f: [] for f in FEET}  # (recv ns, stamp ns)
-        self.commands: dict[str, list] = {f: [] for f in FEET}  # dicts
-        self.truth: dict[str, list] = {f: [] for f in FEET}  # (stamp s, slipping, vx2)
+        self.decisions: dict[str, list] = {f: [] for f in feet}  # (recv ns, stamp ns)
+        self.commands: dict[str, list] = {f: [] for f in feet}  # dicts
+        self.truth: dict[str, list] = {f: [] for f in feet}  # (stamp s, slipping, vx2)
         self.summaries: dict[str, dict] = {}
         self.diag: dict[str, tuple] = {}  # status name -> (level, message, values)
         self.diag_log: list = []  # (wall s, name, level, message) on a change, controllers
         self.measuring = False
         self._subs = []
-        for foot in FEET:
+        for foot in feet:
             self._raw_decisions(foot, ValveState, reliable(1000))
             self._subs.append(
                 self.node.create_subscription(
@@ -409,11 +410,13 @@ def run(
     floors=FLOORS,
     startup_timeout: float = 60.0,
     fault_timeout: float = 20.0,
+    feet=FEET,
 ) -> dict:
     """Start the graph in ``work`` (logs, bags), walk ``duration`` s, then kill and restart
     the nodes named in ``faults`` (FAULT_ORDER names) in turn, measure, stop; the report.
     With faults the left foot's figures include the restarts; ``fault_timeout`` bounds each
-    wait of the fault phase (a wait that times out is recorded as None)."""
+    wait of the fault phase (a wait that times out is recorded as None); ``feet`` a subset of
+    FEET walks only those soles (a fault test on the left sole alone)."""
     from slipsole_valves.controller import ControllerConfig
 
     work = Path(work)
@@ -421,14 +424,14 @@ def run(
     log_dir = work / "logs"
     log_dir.mkdir(exist_ok=True)
     bag = work / f"bag_{int(time.time())}"
-    procs = graph(log_dir, bag, floors)
+    procs = graph(log_dir, bag, floors, feet=feet)
     report: dict = {
         "duration_s": duration,
         "floors": list(floors),
         "scenario": SCENARIO,
         "machine": {"cpus": os.cpu_count(), "load_avg_start": list(os.getloadavg())},
     }
-    probe = Probe()
+    probe = Probe(feet)
     try:
         for name, p in procs.items():
             if not name.endswith("sole_plant"):
@@ -440,7 +443,7 @@ def run(
         # the walk has begun when both controllers decide on slip states
         probe.measuring = True
         probe.wait(
-            lambda: all(len(probe.decisions[f]) > 50 for f in FEET),
+            lambda: all(len(probe.decisions[f]) > 50 for f in feet),
             startup_timeout,
             "both controllers deciding on slip states",
         )
@@ -477,9 +480,9 @@ def run(
             probe.measuring = False
             report["faults"] = fault_phase(probe, procs, faults, fault_timeout)
         # end: the plants first (their run summaries), then the rest
-        for f in FEET:
+        for f in feet:
             procs[f"{f}/sole_plant"].interrupt()
-        probe.wait(lambda: all(f in probe.summaries for f in FEET), 30.0, "the run summaries")
+        probe.wait(lambda: all(f in probe.summaries for f in feet), 30.0, "the run summaries")
         # the last diagnostics (1 Hz) of the detectors and controllers: once their counts
         # stop changing (a node that lags works through its queue first)
         settle_end = time.monotonic() + 30.0
@@ -499,7 +502,7 @@ def run(
         diag_end = {name: probe.status(f"/{name}:") for name in procs if not name.startswith("bag")}
         # one SIGINT each: the plants have theirs already (a second one while a node exits
         # would end it by the signal)
-        codes = {f"{f}/sole_plant": procs[f"{f}/sole_plant"].wait(30.0) for f in FEET}
+        codes = {f"{f}/sole_plant": procs[f"{f}/sole_plant"].wait(30.0) for f in feet}
         for name, p in procs.items():
             if name not in codes:
                 p.interrupt()
@@ -513,7 +516,7 @@ def run(
     # ---------------------------------------------------------------- the figures
     stale_limit = ControllerConfig().stale_limit
     per_foot = {}
-    for f in FEET:
+    for f in feet:
         dec = [(r, s) for r, s in probe.decisions[f] if s is not None]
         inwin = [(r - s) * 1e-9 for r, s in dec if t0 * 1e9 <= r <= t1 * 1e9]
         cmds = [c for c in probe.commands[f] if c["measuring"]]
