@@ -198,9 +198,10 @@ def _controller_levels(diags):
 
 @pytest.mark.xfail(
     strict=False,
-    reason="issue 14: since the live and detector branches merged, the restarted detector's "
-    "slip states did not bring the controller out of SAFE within 60 s (measured once; the "
-    "kill -> SAFE half passes; cause not found yet)",
+    reason="issue 14: once, after the live and detector branches merged, the restarted "
+    "detector's slip states did not bring the controller out of SAFE within 60 s (the "
+    "kill -> SAFE half passed; cause not found). It passed in all 5 full runs of the next "
+    "stop, one of them on the events executor: kept non-strict until that failure is explained",
 )
 def test_detector_killed_mid_stance_controller_goes_safe_then_recovers(tmp_path, ros_domain):
     scen = tmp_path / "dry.yaml"
