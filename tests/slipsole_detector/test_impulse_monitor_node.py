@@ -225,11 +225,21 @@ def test_report_matches_core_and_bad_samples_are_counted(ros_domain, tmp_path):
         # bad samples: counted, not fatal
         assert proc.alive(), proc.log()
         assert mon.rejected["nan_wrench"] == 3 and mon.rejected["nan_velocity"] == 1
-        probe.wait(
-            lambda: summaries and json.loads(summaries[-1].json)["actuations"] == 1,
-            10.0,
-            "run_summary",
-        )
+
+        # the commands are not ordered with the wrench stream: the re-delivered and the
+        # closing one may reach the node after the report, and the summary is republished then
+        def summary_counts_commands():
+            if not summaries:
+                return False
+            s = json.loads(summaries[-1].json)
+            node = s["node"]
+            return (
+                s["actuations"] == 1
+                and node["duplicate_valve_command"] >= 1
+                and node["close_commands"] >= 1
+            )
+
+        probe.wait(summary_counts_commands, 10.0, "run_summary counting every command")
         summary = json.loads(summaries[-1].json)
         assert summary["rejected"] == mon.rejected
         assert summary["nan_count"] == 4 and summary["out_of_order_count"] == 1

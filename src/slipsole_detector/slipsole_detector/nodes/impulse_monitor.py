@@ -16,12 +16,17 @@ Outputs
   friction_impulse  FrictionImpulseReport (reliable, transient local, depth 10), one
                  per actuation, computed by the core when the input has reached
                  min(t_a + report_delay, next actuation): the wrench stream, and the
-                 velocity stream once one has been seen. If the input stalls
+                 velocity stream whenever there is one (a slip_state publisher matched,
+                 or a slip state seen), whichever of the two topics arrives first: no
+                 order between topics is assumed (an events executor takes one
+                 topic's backlog whole before the next one's). If the input stalls
                  (``report_timeout`` s on the steady clock with no sample, or since
                  the wrench was complete) it is computed with what there is, and at
                  shutdown any pending report is computed and published (noted in detail).
   run_summary    RunSummary (reliable, transient local, depth 1): the core's summary()
-                 JSON plus a "node" section; republished on each report and on shutdown.
+                 JSON plus a "node" section; republished on each report, on shutdown,
+                 and once one is out, on each valve command that changes its counts (a
+                 re-delivered or closing command may arrive after the report).
   /diagnostics   counts of NaN / out-of-order / wrong-frame samples, 1 Hz (steady
                  clock) and on change.
 The report window is [t_a - pre_window, t_a + report_delay): the core's horizon is
@@ -96,6 +101,7 @@ class ImpulseMonitorNode(Node):
         self._last_reject_log = {}
         self._rej_seen = self.core.rejected
         self._last_reject_steady = None
+        self._summary_out = False  # a run_summary was published
 
         self.report_pub = self.create_publisher(FrictionImpulseReport, "friction_impulse", LATCHED)
         self.summary_pub = self.create_publisher(RunSummary, "run_summary", SUMMARY_QOS)
@@ -104,7 +110,9 @@ class ImpulseMonitorNode(Node):
         self.create_subscription(WrenchStamped, "ground_wrench", self._on_wrench, sensor_qos)
         self.create_subscription(WrenchStamped, "force_plate", self._on_force_plate, sensor_qos)
         self.create_subscription(WrenchStamped, "load_cell", self._on_load_cell, sensor_qos)
-        self.create_subscription(SlipState, "slip_state", self._on_slip_state, SLIP_QOS)
+        self._slip_sub = self.create_subscription(
+            SlipState, "slip_state", self._on_slip_state, SLIP_QOS
+        )
         self.create_subscription(ValveCommand, "valve_command", self._on_valve_command, LATCHED)
         self.create_timer(0.05, self._on_timer, clock=self._steady)
         self.create_timer(opts.diagnostics_period, self._publish_diagnostics, clock=self._steady)
@@ -172,10 +180,12 @@ class ImpulseMonitorNode(Node):
     def _on_valve_command(self, msg: ValveCommand):
         if not msg.open:
             self.counts["close_commands"] += 1
+            self._counts_changed()
             return
         key = (msg.sequence, msg.header.stamp.sec, msg.header.stamp.nanosec)
         if key in self._seen_commands:
             self.counts["duplicate_valve_command"] += 1
+            self._counts_changed()
             return
         self._seen_commands.add(key)
         stamp = stamp_to_s(msg.header.stamp)
@@ -191,6 +201,13 @@ class ImpulseMonitorNode(Node):
         else:
             self._warn_rejection()
         self._after_event()
+
+    def _counts_changed(self):
+        """A count of the run summary changed: republish it if one is out already (the
+        command stream is not ordered with the wrench one: this command may come after the
+        report it would have been counted in)."""
+        if self._summary_out:
+            self._publish_summary()
 
     def _on_timer(self):
         self._check_due(stall_check=True)
@@ -211,7 +228,7 @@ class ImpulseMonitorNode(Node):
         for k in sorted(self._pending):
             end = self._window_end(k)
             wrench_done = self._last_wrench is not None and self._last_wrench >= end
-            velocity_done = self._last_velocity is None or self._last_velocity >= end
+            velocity_done = self._velocity_done(end)
             if wrench_done and self._pending[k] is None:
                 self._pending[k] = now
             if wrench_done and velocity_done:
@@ -225,6 +242,14 @@ class ImpulseMonitorNode(Node):
                     note=f"input stalled for {timeout} s before the window end "
                     f"{end:.6f} s; computed with the data received",
                 )
+
+    def _velocity_done(self, end):
+        """The velocity stream has reached ``end``, or there is none to wait for: no slip
+        state seen and no slip_state publisher matched. (Its samples may all arrive after
+        the wrench's: "none seen yet" is not "none coming" while a publisher is matched.)"""
+        if self._last_velocity is not None:
+            return self._last_velocity >= end
+        return self._slip_sub.get_publisher_count() == 0
 
     def _report(self, k, note=""):
         self._pending.pop(k, None)
@@ -290,6 +315,7 @@ class ImpulseMonitorNode(Node):
         )
         msg.json = json.dumps(self.summary(final), sort_keys=True)
         self.summary_pub.publish(msg)
+        self._summary_out = True
 
     def on_shutdown(self):
         """Compute the pending reports, publish the final summary, wait for acknowledgement."""
