@@ -18,8 +18,7 @@ def strain_for(load, c0=4.9, c1=2026.5):
     return 1.0 / (1.0 + (load - c0) / c1) - 1.0
 
 
-def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False, az=G):
-    imu_pub, strain_pub = pubs
+def strain_msg(t, load=700.0):
     s = WallStrain()
     s.header.stamp = s_to_stamp(t)
     s.header.frame_id = "sole_link"
@@ -33,7 +32,10 @@ def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False, a
         "wall2_axial",
         "wall2_shear",
     ]
-    strain_pub.publish(s)
+    return s
+
+
+def imu_msg(t, ax=0.0, frame="sole_imu_link", nan=False, az=G):
     m = Imu()
     m.header.stamp = s_to_stamp(t)
     m.header.frame_id = frame
@@ -41,7 +43,13 @@ def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False, a
     m.linear_acceleration.z = az
     m.orientation.w = 1.0
     m.orientation_covariance[0] = 1e-4
-    imu_pub.publish(m)
+    return m
+
+
+def send(probe, pubs, t, ax=0.0, load=700.0, frame="sole_imu_link", nan=False, az=G):
+    imu_pub, strain_pub = pubs
+    strain_pub.publish(strain_msg(t, load))
+    imu_pub.publish(imu_msg(t, ax, frame, nan, az))
 
 
 def test_detector_node_detects_a_slip_and_refuses_bad_samples(ros_domain, tmp_path):
@@ -147,3 +155,91 @@ def test_detector_node_reports_an_upside_down_imu_and_never_slips(ros_domain, tm
         assert not any(s.slipping for s in states)
         assert node.alive()
         assert node.stop() == 0
+
+
+def _fields(state):
+    return (
+        state.header.stamp.sec,
+        state.header.stamp.nanosec,
+        state.slipping,
+        state.in_stance,
+        state.confidence,
+        state.slip_velocity,
+        state.estimated_normal_force,
+    )
+
+
+def test_detector_node_pairs_the_streams_by_stamp_in_any_callback_order(ros_domain):
+    """The executor gives no order between topics (the events executor, on its first spin,
+    takes one topic's backlog whole, then the other's; then each sample as it comes): the
+    slip states must not depend on it. The node's callbacks are called in-process, in four
+    orders, on the same samples (a loaded stance, then a slide at 3 m/s^2), and every order
+    gives the same states as strain-then-IMU."""
+    import time
+
+    import rclpy
+
+    from slipsole_detector.nodes.slip_detector import SlipDetectorNode
+
+    n = 160
+    ts = [k * 1e-3 for k in range(n)]
+    ax = [0.0 if k < 100 else 3.0 for k in range(n)]
+
+    def strain(k):
+        return ("s", k)
+
+    def imu(k):
+        return ("i", k)
+
+    backlog = 80  # what came before the executor registered its callbacks (< reader depth)
+
+    def backlog_first(first, then):
+        head = [first(k) for k in range(backlog)] + [then(k) for k in range(backlog)]
+        return head + [f(k) for k in range(backlog, n) for f in (then, first)]
+
+    orders = {
+        "strain then IMU, sample by sample": [f(k) for k in range(n) for f in (strain, imu)],
+        "IMU then strain, sample by sample": [f(k) for k in range(n) for f in (imu, strain)],
+        "IMU backlog first": backlog_first(imu, strain),
+        "strain backlog first": backlog_first(strain, imu),
+    }
+    rclpy.init()
+    try:
+        results = {}
+        for name, order in orders.items():
+            node = SlipDetectorNode()
+            out = []
+            node.pub.publish = out.append
+            for kind, k in order:
+                if kind == "s":
+                    node._on_strain(strain_msg(ts[k]))
+                else:
+                    node._on_imu(imu_msg(ts[k], ax[k]))
+            results[name] = [_fields(s) for s in out]
+            assert node._without_strain == 0, name
+            node.destroy_node()
+        reference = results["strain then IMU, sample by sample"]
+        assert len(reference) == n
+        assert all(f[3] for f in reference[5:100])  # in stance from the strain of each instant
+        assert any(f[2] for f in reference[100:])  # and the slide is a slip
+        for name, states in results.items():
+            assert states == reference, name
+
+        # no strain stream at all: after input_timeout the IMU stops waiting for it
+        node = SlipDetectorNode()
+        out = []
+        node.pub.publish = out.append
+        for k in range(10):
+            node._on_imu(imu_msg(ts[k]))
+        assert out == []  # waiting: the strain backlog may still come
+        time.sleep(node.opts.input_timeout + 0.02)
+        node._flush()  # the steady-clock timer's call
+        assert len(out) == 10 and not any(s.in_stance for s in out)
+        node._on_imu(imu_msg(ts[10]))
+        assert len(out) == 11  # absent: no more waiting
+        node._on_strain(strain_msg(ts[11]))  # back: the IMU waits for it again
+        node._on_imu(imu_msg(ts[11]))
+        assert len(out) == 12 and node._without_strain == 11
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()

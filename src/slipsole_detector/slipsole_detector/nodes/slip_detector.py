@@ -3,9 +3,18 @@
 Subscribes ``imu`` (sensor_msgs/Imu, REP 145) and ``wall_strain`` (WallStrain), both with
 the sensor-data QoS, and optionally ``ground_wrench`` (to calibrate the strain gauges to
 the normal force at start-up). Publishes one ``slip_state`` (SlipState, reliable) per IMU
-sample, stamped with that sample's stamp, and /diagnostics. An IMU sample is processed once
-the strain sample of the same instant has arrived (or after ``strain_wait`` samples), the
-same order the offline evaluation uses, so live and offline runs agree.
+sample, stamped with that sample's stamp, and /diagnostics.
+
+The two streams are merged by stamp, whatever the order their callbacks run in (the
+executor gives none: the events executor takes one topic's whole backlog before the other's):
+the strain samples wait for the IMU sample they precede, and an IMU sample is processed once
+the strain stream has reached its instant (the strain of that stamp, or a later one: that one
+was lost), the order the offline evaluation uses, so live and offline runs agree. The wait
+ends when more than ``strain_wait`` waiting IMU samples arrived after the last strain sample
+(the subscription depth before the first one: the strain's backlog may come after the IMU's),
+or after ``input_timeout`` on the steady clock (the strain stream then counts as absent and
+the IMU stops waiting for it until a strain sample comes); such samples are counted on
+/diagnostics.
 
 Parameters (read-only, docs/parameters.md): the fields of ``DetectorConfig`` (the load model
 as ``load_model.c0`` .. ``c2``) and of ``DetectorNodeConfig``, declared from their schema.
@@ -15,10 +24,12 @@ from __future__ import annotations
 
 import math
 import sys
-from collections import deque
+import time
+from collections import OrderedDict, deque
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
@@ -43,6 +54,8 @@ from slipsole_detector.detector import (
 )
 from slipsole_msgs.msg import SlipState, WallStrain
 
+DEPTH = 100  # reader history of each sensor subscription, and so the longest backlog
+
 
 def pitch_from_quaternion(q) -> float:
     """Pitch (rotation about y, REP 103) of a unit quaternion (the core's function)."""
@@ -56,24 +69,32 @@ class SlipDetectorNode(Node):
         self.cfg = declare_config(self, DetectorConfig())
         self.opts = declare_config(self, DetectorNodeConfig())
         self.core = SlipDetector(self.cfg)
-        self._pending: deque = deque()
-        self._last_strain = -math.inf
+        self._imu: deque = deque()  # (msg, stamp, steady arrival): waiting for their strain
+        self._strain: deque = deque()  # (stamp, axial, frame): waiting for their IMU sample
+        self._strain_latest = -math.inf  # newest strain stamp received
+        self._strain_live = None  # None: none seen yet, True: running, False: absent
+        self._imu_count = 0  # IMU samples arrived
+        self._imu_count_at_strain = 0  # ... when the last strain sample arrived
         self._last_imu_wall = None
         self._published = 0
+        self._without_strain = 0  # IMU samples processed before the strain of their instant
         self._calib = [] if self.opts.calibrate_from_wrench else None
-        self._wrench = deque(maxlen=2000)
+        self._wrench: OrderedDict = OrderedDict()  # stamp -> F_z (calibration)
+        self._calib_strain: OrderedDict = OrderedDict()  # stamp -> mean axial strain
         self.pub = self.create_publisher(SlipState, "slip_state", reliable(50))
-        self.create_subscription(Imu, "imu", self._on_imu, sensor_subscription_qos())
+        self.create_subscription(Imu, "imu", self._on_imu, sensor_subscription_qos(DEPTH))
         self.create_subscription(
-            WallStrain, "wall_strain", self._on_strain, sensor_subscription_qos()
+            WallStrain, "wall_strain", self._on_strain, sensor_subscription_qos(DEPTH)
         )
         self._wrench_sub = None
         if self._calib is not None:
             self._wrench_sub = self.create_subscription(
-                WrenchStamped, "ground_wrench", self._on_wrench, sensor_subscription_qos()
+                WrenchStamped, "ground_wrench", self._on_wrench, sensor_subscription_qos(DEPTH)
             )
         self.diag = Diagnostics(self, "slip detector")
         self.create_timer(0.05, self._watch)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(min(0.05, self.opts.input_timeout / 2), self._flush, clock=steady)
         p, g = self.cfg.policy, self.cfg.geometry
         self.get_logger().info(
             f"slip_detector: contact-point slides over {p.slide_speed} m/s declared, fired when "
@@ -91,30 +112,42 @@ class SlipDetectorNode(Node):
             return
         stamp = stamp_to_s(msg.header.stamp)
         axial = np.asarray(msg.strain, float)[idx]
-        try:
-            self.core.on_strain(stamp, axial, msg.header.frame_id)
-        except InputError as exc:
-            self._refuse(str(exc))
-            return
-        self._last_strain = stamp
-        if self._calib is not None:
-            self._calibrate(stamp, float(axial.mean()))
+        self._strain.append((stamp, axial, msg.header.frame_id))
+        if stamp > self._strain_latest:
+            self._strain_latest = stamp
+        self._strain_live = True
+        self._imu_count_at_strain = self._imu_count
+        while len(self._strain) > DEPTH:  # no IMU sample to wait for: the oldest goes in
+            self._apply_strain(*self._strain.popleft())
+        if self._calib is not None and msg.header.frame_id == self.cfg.strain_frame:
+            self._pair(self._calib_strain, self._wrench, stamp, float(axial.mean()), True)
         self._flush()
 
     def _on_imu(self, msg: Imu):
-        self._pending.append(msg)
+        self._imu.append((msg, stamp_to_s(msg.header.stamp), time.monotonic()))
+        self._imu_count += 1
         self._last_imu_wall = self.get_clock().now().nanoseconds * 1e-9
         self._flush()
 
     def _on_wrench(self, msg: WrenchStamped):
-        self._wrench.append((stamp_to_s(msg.header.stamp), msg.wrench.force.z))
+        if self._calib is not None:
+            f = msg.wrench.force.z
+            self._pair(self._wrench, self._calib_strain, stamp_to_s(msg.header.stamp), f, False)
 
-    def _calibrate(self, stamp, strain):
-        if not self._wrench:
+    def _pair(self, mine, theirs, stamp, value, is_strain):
+        """Calibration: a strain and a wrench sample of the same stamp, whichever came first."""
+        other = theirs.pop(stamp, None)
+        if other is None:
+            mine[stamp] = value
+            while len(mine) > 2 * DEPTH:
+                mine.popitem(last=False)
             return
-        t_w, f = self._wrench[-1]
-        if abs(t_w - stamp) < 1e-6 and math.isfinite(f):
+        strain, f = (value, other) if is_strain else (other, value)
+        if math.isfinite(f) and math.isfinite(strain):
             self._calib.append((strain, f))
+        self._calibrate()
+
+    def _calibrate(self):
         if len(self._calib) >= self.opts.calibration_samples:
             e, fz = np.array(self._calib).T
             try:
@@ -127,14 +160,36 @@ class SlipDetectorNode(Node):
             if self._wrench_sub is not None:
                 self.destroy_subscription(self._wrench_sub)
                 self._wrench_sub = None
+            self._wrench.clear()
+            self._calib_strain.clear()
+
+    def _apply_strain(self, stamp, axial, frame_id):
+        try:
+            self.core.on_strain(stamp, axial, frame_id)
+        except InputError as exc:
+            self._refuse(str(exc))
 
     def _flush(self):
-        while self._pending:
-            msg = self._pending[0]
-            t = stamp_to_s(msg.header.stamp)
-            if t > self._last_strain and len(self._pending) <= self.opts.strain_wait:
-                return  # wait for the strain of this instant
-            self._pending.popleft()
+        """Process the IMU samples whose strain has come, in stamp order with the strain."""
+        while self._imu:
+            msg, t, arrived = self._imu[0]
+            while self._strain and self._strain[0][0] <= t:  # the strain up to this instant
+                self._apply_strain(*self._strain.popleft())
+            if self._strain_latest < t:  # the strain stream has not reached this instant
+                if self._strain_live is None:
+                    limit = DEPTH  # no strain yet: its backlog may come after the IMU's
+                elif self._strain_live:
+                    limit = self.opts.strain_wait
+                else:
+                    limit = 0  # absent: do not wait for it
+                # waiting and arrived since the last strain sample: the strain is late
+                late = min(len(self._imu), self._imu_count - self._imu_count_at_strain)
+                if late <= limit:
+                    if time.monotonic() - arrived < self.opts.input_timeout:
+                        return  # wait for the strain of this instant
+                    self._strain_live = False  # nothing for input_timeout: absent
+                self._without_strain += 1
+            self._imu.popleft()
             self._process(msg, t)
 
     def _process(self, msg: Imu, t: float):
@@ -186,6 +241,7 @@ class SlipDetectorNode(Node):
                 self.get_logger().error(f"input fault: {h['fault']}")
                 self._fault_logged = True
         values = [("published", self._published), ("rejected", sum(h["rejected"].values()))]
+        values += [("IMU samples before their strain", self._without_strain)]
         values += [
             ("rests", h["rests"]),
             ("attitude error at rest [deg]", f"{math.degrees(h['attitude_error_rad']):.2f}"),
