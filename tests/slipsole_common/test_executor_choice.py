@@ -15,18 +15,18 @@ def context():
     rclpy.shutdown(context=ctx)
 
 
-def test_default_is_the_single_threaded_executor(context, monkeypatch):
+def test_default_is_the_events_executor(context, monkeypatch):
     monkeypatch.delenv(EXECUTOR_ENV, raising=False)
-    ex = make_executor(context=context)
-    assert isinstance(ex, SingleThreadedExecutor)
-    ex.shutdown()
-
-
-def test_events_executor_by_environment(context, monkeypatch):
-    monkeypatch.setenv(EXECUTOR_ENV, "events")
     ex = make_executor(context=context)
     assert not isinstance(ex, SingleThreadedExecutor)
     assert type(ex).__name__ == "EventsExecutor"
+    ex.shutdown()
+
+
+def test_single_threaded_executor_by_environment(context, monkeypatch):
+    monkeypatch.setenv(EXECUTOR_ENV, "single")
+    ex = make_executor(context=context)
+    assert isinstance(ex, SingleThreadedExecutor)
     ex.shutdown()
 
 

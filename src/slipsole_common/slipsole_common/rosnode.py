@@ -263,11 +263,17 @@ EXECUTORS = ("events", "single")
 
 
 def make_executor(kind: str | None = None, context=None):
-    """The executor the nodes spin in: ``single`` (SingleThreadedExecutor, the default) or
-    ``events`` (rclpy's experimental EventsExecutor: about a third of the CPU per message,
-    measured here, but it runs callbacks of different topics in another order, which two node
-    tests show: docs/graph.md); ``kind`` None reads $SLIPSOLE_EXECUTOR."""
-    kind = kind or os.environ.get(EXECUTOR_ENV) or "single"
+    """The executor the nodes spin in: ``events`` (rclpy's experimental EventsExecutor, the
+    default) or ``single`` (SingleThreadedExecutor); ``kind`` None reads $SLIPSOLE_EXECUTOR.
+
+    Why events: on this 2-core machine it takes 198 us of CPU per received and republished
+    Imu where the single-threaded executor takes 554 us (side by side, a 2 kHz stream: the
+    single one also lost 1,718 of 5,200 messages, the events one none), and the live graph
+    is CPU-bound (the soak, both executors: docs/graph.md). Neither executor orders the
+    callbacks of different topics as a graph would not either (the events executor, on its
+    first spin, takes one topic's whole backlog before the next one's): the nodes merge
+    their inputs by stamp and do not depend on it."""
+    kind = kind or os.environ.get(EXECUTOR_ENV) or "events"
     if kind not in EXECUTORS:
         raise ValueError(f"{EXECUTOR_ENV}={kind!r}: one of {', '.join(EXECUTORS)}")
     if kind == "single":
