@@ -289,18 +289,31 @@ def test_calibration_tasks_are_the_benchmark_grid_with_seeds_per_task():
 
 
 @pytest.mark.slow
-def test_a_calibration_task_is_the_benchmark_run_and_the_summary_counts_it():
+def test_a_calibration_task_is_the_benchmark_run_and_the_summary_counts_it(monkeypatch):
     from slipsole_tools import calibrate_bench as CB
 
     (task,) = CT.calibration_tasks(
         {"cases": ["sensor_delay:horizontal_force"], "seeds": 1, "noise_scales": [1.0]}, 0
     )
+    # the task runs the benchmark's own run (bench_row) with one fitting process: seen here
+    calls = []
+    real = CB.bench_row
+
+    def spy(*args, **kwargs):
+        calls.append((args, kwargs))
+        out = real(*args, **kwargs)
+        calls[-1] += (out,)
+        return out
+
+    monkeypatch.setattr(CB, "bench_row", spy)
     (row,) = CT.run_chunk("calibration", [task])
+    ((args, kwargs, bench),) = calls
     case = next(c for c in CB.CASES if CB.case_id(c[0], c[1], c[3]) == task["case"])
-    bench = CB.bench_row(*case, seed=0, ns=1.0, workers=1)
+    assert args == (*case, 0, 1.0) and kwargs == {"workers": 1}
     assert row["verdict"] == bench["verdict"] == "explained"
     assert row["named"] == bench["named"] == "sensor_delay" and row["named_right"]
     assert row["parameter_error_max"] == max(bench["parameter_error"].values()) <= 0.05
+    assert row["seconds"] == bench["seconds"] and row["rig"] == "horizontal_force"
     table = pa.Table.from_pylist([row], schema=C._arrow_schema(CT.CALIBRATION_COLUMNS))
     s = C.calibration_summary(table)
     assert s["confusion"] == {"sensor_delay": {"sensor_delay": 1}}
