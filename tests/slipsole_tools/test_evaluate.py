@@ -52,7 +52,9 @@ def test_the_same_bag_through_the_live_nodes_gives_the_same_times(ros_domain, tm
     det = NodeProcess("slipsole_detector", "slip_detector", log_dir=tmp_path, ros_args=sim)
     ctl = NodeProcess("slipsole_valves", "valve_controller", log_dir=tmp_path, ros_args=sim)
     with Probe() as probe:
-        states = probe.collect(SlipState, "slip_state", reliable(50))
+        # a deep reader history: the probe in this process may stall under load (the first
+        # run of a fresh clone compiles the numba kernels on both workers meanwhile)
+        states = probe.collect(SlipState, "slip_state", reliable(1000))
         cmds = probe.collect(ValveCommand, "valve_command", latched(10))
         det.start()
         ctl.start()
@@ -65,13 +67,14 @@ def test_the_same_bag_through_the_live_nodes_gives_the_same_times(ros_domain, tm
                 30.0,
                 "nodes up",
             )
-            # the bag's own /clock is the plant's sim time; play at 2x the recorded pace
+            # the bag's own /clock is the plant's sim time; played at the recorded pace (at 2x,
+            # on a fresh clone's first loaded run, 60 of 632 slip states were lost on the way)
             player = subprocess.Popen(
                 [
                     str(executable("slipsole_bags", "bag_replay")),
                     str(BAGS / name),
                     "--rate",
-                    "2",
+                    "1",
                     "--wait-for-subscribers",
                     "30",
                     "--topics",
