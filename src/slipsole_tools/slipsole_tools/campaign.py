@@ -333,56 +333,34 @@ def detector_summary(table) -> dict:
 
 
 def calibration_summary(table) -> dict:
-    """The calibration benchmark's confusion matrix and rates (calibrate_bench.summarize's
-    figures, from the campaign's rows)."""
-    import numpy as np
+    """The calibration benchmark's confusion matrix and rates: calibrate_bench.summarize on
+    the campaign's rows (the scoring is the benchmark's; the per-channel hold-out and noise
+    figures that a campaign row does not carry come out with no runs)."""
+    from .calibrate_bench import summarize
 
-    rows = table.to_pylist()
-    conf: dict = {}
-    for r in rows:
-        conf.setdefault(r["label"], {})
-        conf[r["label"]][r["named"]] = conf[r["label"]].get(r["named"], 0) + 1
-    effect = [r for r in rows if r["label"] not in ("none", "outside")]
-    strong = [r for r in effect if r["gap_over_noise"] >= 2.0]
-    right = [r for r in strong if r["named"] == r["label"]]
-    none = [r for r in rows if r["label"] == "none"]
-    outside = [r for r in rows if r["label"] == "outside"]
-    within5 = [r["parameter_error_max"] <= 0.05 for r in right]
-    secs = [r["seconds"] for r in rows]
+    def finite(x):
+        return x is not None and math.isfinite(x)
 
-    def rate(k, n):
-        return k / n if n else math.nan
-
-    n_fp = sum(r["verdict"] == "explained" for r in none)
-    n_unexp = sum(r["verdict"] == "unexplained" for r in outside)
-    return {
-        "runs": len(rows),
-        "confusion": conf,
-        "identification": {
-            "runs_gap_ge_2_noise": len(strong),
-            "named_right": len(right),
-            "rate": rate(len(right), len(strong)),
-        },
-        "false_positive": {
-            "runs": len(none),
-            "named_something": n_fp,
-            "rate": rate(n_fp, len(none)),
-        },
-        "outside_unexplained": {
-            "runs": len(outside),
-            "unexplained": n_unexp,
-            "rate": rate(n_unexp, len(outside)),
-        },
-        "parameters_within_5pct": {
-            "runs": len(within5),
-            "within": int(sum(within5)),
-            "rate": rate(int(sum(within5)), len(within5)),
-        },
-        "seconds_per_run": {
-            "median": float(np.median(secs)) if secs else math.nan,
-            "max": max(secs) if secs else math.nan,
-        },
-    }
+    rows = [
+        {
+            "case": r["label"],
+            "rig": r["rig"],
+            "seed": r["seed"],
+            "noise_scale": r["noise_scale"],
+            "verdict": r["verdict"],
+            "named": r["named"],
+            "seconds": r["seconds"],
+            "gap_over_noise": r["gap_over_noise"] if finite(r["gap_over_noise"]) else 0.0,
+            "parameter_error": (
+                {"largest": r["parameter_error_max"]} if finite(r["parameter_error_max"]) else {}
+            ),
+            "holdout_ratio_measurement": (
+                r["holdout_ratio_measurement"] if finite(r["holdout_ratio_measurement"]) else None
+            ),
+        }
+        for r in table.to_pylist()
+    ]
+    return {"runs": len(rows), **summarize(rows)}
 
 
 def write_report(kind: str, out: Path) -> list[Path]:
